@@ -1,0 +1,125 @@
+"""Quaternion and direction-cosine conventions used by every AVRD module (written down once).
+
+Conventions (MCR-84-502 §V, checked against eq [9]-[18], [22], [25]; REP-103 axes):
+
+* A quaternion is ``[x, y, z, w]``: **scalar last**, as in the report (q4 is the scalar), in
+  ``geometry_msgs/Quaternion`` and in ``scipy.spatial.transform.Rotation.from_quat``.
+* ``q`` of a body is its attitude relative to the primary frame. As a scipy ``Rotation`` it is the
+  *active* rotation that carries primary axes onto body axes, i.e. ``Rotation.from_quat(q).apply(v_body)``
+  gives the same vector in primary coordinates.
+* ``dcm(q)`` is the report's ``A(q)`` (DIRMAT, 901): the primary→body direction-cosine matrix,
+  ``v_body = A v_primary``, ``A = (q4² − q·q) I + 2 q qᵀ − 2 q4 [q×]``. It equals
+  ``Rotation.from_quat(q).as_matrix().T``.
+* ``qmul(p, r)`` is the report's ``p ⊙ r`` (QMLT): the Hamilton product, scalar last, ``= T(p) r`` with
+  ``T`` from eq [22]. Composition: ``q_b_in_primary = qmul(q_a_in_primary, q_b_in_a)``.
+* Kinematics: ``q̇ = ½ q ⊙ [ω_body; 0]`` (eq [3]).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+Vec = NDArray[np.float64]
+
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def normalize(q: ArrayLike) -> Vec:
+    """Unit quaternion, sign kept (a filter's covariance is tied to the sign it carries)."""
+    q = np.asarray(q, dtype=float)
+    n = np.linalg.norm(q)
+    if not np.isfinite(n) or n == 0.0:
+        raise ValueError(f"cannot normalise quaternion {q!r}")
+    return q / n
+
+
+def canonical(q: ArrayLike) -> Vec:
+    """Unit quaternion with non-negative scalar part (q and −q are the same attitude)."""
+    q = normalize(q)
+    return -q if q[3] < 0.0 else q
+
+
+def skew(v: ArrayLike) -> Vec:
+    """[v×], so that skew(a) @ b == cross(a, b) (the report's [h×] of eq [36])."""
+    x, y, z = np.asarray(v, dtype=float)
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def tmat(q: ArrayLike) -> Vec:
+    """T(q) of eq [22]: left-multiplication matrix, ``qmul(q, r) == tmat(q) @ r``."""
+    q1, q2, q3, q4 = np.asarray(q, dtype=float)
+    return np.array(
+        [
+            [q4, -q3, q2, q1],
+            [q3, q4, -q1, q2],
+            [-q2, q1, q4, q3],
+            [-q1, -q2, -q3, q4],
+        ]
+    )
+
+
+def qmul(p: ArrayLike, r: ArrayLike) -> Vec:
+    """Hamilton product ``p ⊙ r``, scalar last (QMLT)."""
+    p = np.asarray(p, dtype=float)
+    r = np.asarray(r, dtype=float)
+    pv, pw = p[:3], p[3]
+    rv, rw = r[:3], r[3]
+    return np.concatenate([pw * rv + rw * pv + np.cross(pv, rv), [pw * rw - pv @ rv]])
+
+
+def conj(q: ArrayLike) -> Vec:
+    """Conjugate (inverse of a unit quaternion)."""
+    q = np.asarray(q, dtype=float)
+    return np.array([-q[0], -q[1], -q[2], q[3]])
+
+
+def dcm(q: ArrayLike) -> Vec:
+    """A(q): primary→body direction-cosine matrix (DIRMAT, 901). Accepts a non-unit q as is."""
+    q = np.asarray(q, dtype=float)
+    v, w = q[:3], q[3]
+    return (w * w - v @ v) * np.eye(3) + 2.0 * np.outer(v, v) - 2.0 * w * skew(v)
+
+
+def from_dcm(a: ArrayLike) -> Vec:
+    """Inverse of :func:`dcm` (via scipy, which handles every branch robustly)."""
+    from scipy.spatial.transform import Rotation
+
+    return canonical(Rotation.from_matrix(np.asarray(a, dtype=float).T).as_quat())
+
+
+def rotate_to_primary(q: ArrayLike, v_body: ArrayLike) -> Vec:
+    """Body-frame vector → primary frame (``A(q)ᵀ v``)."""
+    return dcm(q).T @ np.asarray(v_body, dtype=float)
+
+
+def rotate_to_body(q: ArrayLike, v_primary: ArrayLike) -> Vec:
+    """Primary-frame vector → body frame (``A(q) v``)."""
+    return dcm(q) @ np.asarray(v_primary, dtype=float)
+
+
+def from_ypr_deg(yaw: float, pitch: float, roll: float) -> Vec:
+    """Attitude from a yaw–pitch–roll (3-2-1, z-y'-x'') sequence in degrees (INIPAR's PHI, PSI, THETA).
+
+    The body is first yawed about primary z, then pitched about the new y, then rolled about the new x.
+    """
+    from scipy.spatial.transform import Rotation
+
+    return canonical(Rotation.from_euler("ZYX", [yaw, pitch, roll], degrees=True).as_quat())
+
+
+def angle_between_deg(p: ArrayLike, q: ArrayLike) -> float:
+    """Rotation angle (deg) of ``p* ⊙ q``: the attitude error between two quaternions."""
+    d = qmul(conj(normalize(p)), normalize(q))
+    return float(np.degrees(2.0 * np.arctan2(np.linalg.norm(d[:3]), abs(d[3]))))
+
+
+def integrate_body_rate(q: ArrayLike, omega_body: ArrayLike, dt: float) -> Vec:
+    """Exact attitude update for a constant body rate over dt: ``q ⊙ exp(½ ω dt)``."""
+    w = np.asarray(omega_body, dtype=float)
+    angle = np.linalg.norm(w) * dt
+    if angle < 1e-15:
+        dq = IDENTITY.copy()
+    else:
+        axis = w / np.linalg.norm(w)
+        dq = np.concatenate([axis * np.sin(angle / 2.0), [np.cos(angle / 2.0)]])
+    return qmul(q, dq)

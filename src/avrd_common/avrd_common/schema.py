@@ -1,0 +1,165 @@
+"""Strict validation of nested dataclass configurations (the one scenario schema, checked on load).
+
+A configuration section is a frozen dataclass whose fields carry type hints and, optionally,
+``field(metadata={"min": ..., "max": ..., "doc": ...})``. :func:`build` turns a plain mapping (from YAML
+and ``--set key=value``) into that dataclass and refuses, with one message naming the field:
+
+* unknown keys, wrong types (bool is not a number, a string is not a list), non-finite numbers,
+* numbers outside ``min``/``max``, a value outside a ``Literal[...]``, a list of the wrong length.
+
+Why hand-written: the rules are few, the messages must name the dotted field, and the dataclasses are
+also the typed objects the pure cores take (no second model of the same schema).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from typing import Any, Literal, Mapping, TypeVar, get_args, get_origin, get_type_hints
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A configuration value is refused; ``field`` is the dotted name of the offending key."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}" if field else message)
+        self.field = field
+
+
+def _join(path: str, key: str | int) -> str:
+    return f"{path}[{key}]" if isinstance(key, int) else (f"{path}.{key}" if path else str(key))
+
+
+def _number(value: Any, path: str, kind: type) -> float | int:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(path, f"expected a {kind.__name__}, got {type(value).__name__} {value!r}")
+    if kind is int:
+        if isinstance(value, float) and not value.is_integer():
+            raise ConfigError(path, f"expected an integer, got {value!r}")
+        return int(value)
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(path, f"must be a finite number, got {value!r}")
+    return value
+
+
+def _convert(tp: Any, value: Any, path: str) -> Any:
+    origin = get_origin(tp)
+    if tp is Any:
+        return value
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, Mapping):
+            raise ConfigError(path, f"expected a mapping, got {type(value).__name__} {value!r}")
+        return build(tp, value, path)
+    if origin is Literal:
+        choices = get_args(tp)
+        if value not in choices:
+            raise ConfigError(path, f"must be one of {', '.join(map(repr, choices))}, got {value!r}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        args = get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for arg in args:
+            if arg is type(None):
+                continue
+            try:
+                return _convert(arg, value, path)
+            except ConfigError as exc:
+                errors.append(str(exc).split(": ", 1)[-1])
+        raise ConfigError(path, " or ".join(errors))
+    if origin is tuple:
+        args = get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(path, f"expected a list, got {type(value).__name__} {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(args[0], v, _join(path, i)) for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ConfigError(path, f"expected {len(args)} values, got {len(value)}")
+        return tuple(_convert(a, v, _join(path, i)) for i, (a, v) in enumerate(zip(args, value)))
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(path, f"expected true or false, got {value!r}")
+        return value
+    if tp in (int, float):
+        return _number(value, path, tp)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(path, f"expected a string, got {type(value).__name__} {value!r}")
+        return value
+    raise TypeError(f"schema type {tp!r} at {path} is not supported")  # a bug in a section, not input
+
+
+def _check_bounds(f: dataclasses.Field, value: Any, path: str) -> None:
+    lo, hi = f.metadata.get("min"), f.metadata.get("max")
+    values = value if isinstance(value, tuple) else (value,)
+    for v in values:
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            if lo is not None and v < lo:
+                raise ConfigError(path, f"must be ≥ {lo}, got {v!r}")
+            if hi is not None and v > hi:
+                raise ConfigError(path, f"must be ≤ {hi}, got {v!r}")
+
+
+def build(cls: type[T], data: Mapping[str, Any] | None, path: str = "") -> T:
+    """Validate ``data`` against dataclass ``cls`` (missing keys take their defaults)."""
+    data = dict(data or {})
+    hints = get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ConfigError(_join(path, unknown[0]), f"unknown key (known: {', '.join(sorted(fields))})")
+    kwargs = {}
+    for name, f in fields.items():
+        if name not in data:
+            continue
+        sub = _join(path, name)
+        value = _convert(hints[name], data[name], sub)
+        _check_bounds(f, value, sub)
+        kwargs[name] = value
+    obj = cls(**kwargs)
+    check = getattr(obj, "validate", None)
+    if callable(check):
+        check(path)
+    return obj
+
+
+def to_dict(obj: Any) -> Any:
+    """Plain, YAML/JSON-ready mapping of a (nested) configuration dataclass."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple):
+        return [to_dict(v) for v in obj]
+    return obj
+
+
+def set_dotted(data: dict, dotted: str, value: Any) -> None:
+    """Apply one ``--set a.b.c=value`` override to a nested mapping."""
+    keys = dotted.split(".")
+    if not all(keys):
+        raise ConfigError(dotted, "empty key in dotted name")
+    node = data
+    for i, key in enumerate(keys[:-1]):
+        child = node.setdefault(key, {})
+        if not isinstance(child, dict):
+            raise ConfigError(".".join(keys[: i + 1]), "is not a section, cannot set a key inside it")
+        node = child
+    node[keys[-1]] = value
+
+
+def field_docs(cls: type) -> list[tuple[str, str, Any]]:
+    """(dotted name, doc, default) for every leaf field, for the README's scenario reference."""
+    rows: list[tuple[str, str, Any]] = []
+    hints = get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        tp = hints[f.name]
+        if dataclasses.is_dataclass(tp):
+            rows += [(f"{f.name}.{n}", d, v) for n, d, v in field_docs(tp)]
+        else:
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+            rows.append((f.name, f.metadata.get("doc", ""), to_dict(default)))
+    return rows

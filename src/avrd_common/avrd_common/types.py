@@ -1,0 +1,140 @@
+"""Plain data passed between the pure cores: the Python twins of the avrd_msgs messages.
+
+Each stage (sim, vision, position filter, attitude filter, guidance) takes and returns these; a ROS
+node only converts them to and from messages, and the no-ROS pipeline passes them directly. All
+vectors are numpy float arrays in SI units; frames and quaternion order as in
+:mod:`avrd_common.quaternion` and :mod:`avrd_common.geometry`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+Lens = Literal["long", "short"]
+
+
+@dataclass
+class ChaseTruth:
+    """Chase truth at one instant (the report's STATE(14))."""
+
+    t: float
+    position: np.ndarray  # (3,) primary frame, m
+    velocity: np.ndarray  # (3,) primary frame, m/s
+    attitude: np.ndarray  # (4,) quaternion x,y,z,w: chase body relative to primary
+    rate_body: np.ndarray  # (3,) body angular rate, rad/s
+    mass: float  # kg
+
+
+@dataclass
+class TargetTruth:
+    """Target truth at one instant."""
+
+    t: float
+    attitude: np.ndarray  # (4,) target body relative to primary
+    angular_momentum: np.ndarray  # (3,) primary frame, N·m·s (constant when torque-free)
+    rate_body: np.ndarray  # (3,) rad/s
+
+
+@dataclass
+class ImuSample:
+    """IMU output: measured chase attitude (relative to primary) and body rates."""
+
+    t: float
+    attitude: np.ndarray  # (4,)
+    rate_body: np.ndarray  # (3,)
+
+
+@dataclass
+class FlashTruth:
+    """What the camera needs at one flash: which lamp flashes, and both bodies' truth then."""
+
+    index: int  # 0..3 within the cycle
+    lamp: int  # 1, 2 or 3 (FLASH_SEQUENCE)
+    chase: ChaseTruth
+    target: TargetTruth
+
+
+@dataclass
+class CycleInput:
+    """Everything the sim hands the graph at the start of a decision cycle."""
+
+    cycle: int
+    t0: float  # first flash time
+    flashes: list[FlashTruth]  # 4, in FLASH_SEQUENCE order
+    imu: ImuSample  # IMU at the measurement epoch (4th flash)
+    lens: Lens  # lens in use for these flashes (from the previous guidance command)
+
+
+@dataclass
+class LampCentroid:
+    """One flash's lamp image: image-plane coordinates (m on the focal plane, eq [36]-[38] u, v) and pixels."""
+
+    lamp: int
+    valid: bool
+    u: float = float("nan")  # focal-plane horizontal coordinate, m (u = −f r2/r1)
+    v: float = float("nan")  # focal-plane vertical coordinate, m (v = +f r3/r1)
+    col: float = float("nan")  # pixel column (sub-pixel)
+    row: float = float("nan")  # pixel row (sub-pixel)
+    intensity: float = 0.0
+    reason: str = ""  # why invalid: "no blob", "several blobs", "saturated", "out of view", ...
+
+
+@dataclass
+class NavMeasurement:
+    """Image interpretation output (ATITUD + MPROVE) at the measurement epoch."""
+
+    cycle: int
+    t: float  # measurement epoch (4th flash)
+    valid: bool
+    reason: str = ""
+    chase_position: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))  # CVPOS, primary frame
+    position_cov: np.ndarray = field(default_factory=lambda: np.full((3, 3), np.nan))  # eq [30]-[33]
+    target_attitude: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))  # QMEAS
+    attitude_cov: np.ndarray = field(default_factory=lambda: np.full((4, 4), np.nan))  # eq [19]-[20]
+    centroids: list[LampCentroid] = field(default_factory=list)  # the 4 flashes
+    imu: ImuSample | None = None  # the IMU sample used (A_c for the covariances)
+    lens: Lens = "long"
+
+
+@dataclass
+class ThrusterCommand:
+    """Guidance output for one cycle: which thrusters fire, for how long, from the command time."""
+
+    cycle: int
+    t: float  # time the command takes effect (thruster command change)
+    durations: np.ndarray  # (14,) s, 0 = off; each ≤ CYCLE_DT
+    lens: Lens = "long"  # lens for the next cycle's flashes
+    mode: str = ""
+    hold_reason: str = ""  # non-empty when guidance holds (no thrust) because its inputs are unusable
+
+
+@dataclass
+class PositionEstimate:
+    """Position-filter output: chase position and velocity in the primary frame, with covariance."""
+
+    cycle: int
+    t: float  # epoch of the estimate
+    state: np.ndarray  # (6,)
+    cov: np.ndarray  # (6, 6)
+    measurement_used: bool = False
+    rejected_total: int = 0
+    nis: float = float("nan")
+    valid: bool = True
+    reason: str = ""
+
+
+@dataclass
+class AttitudeEstimate:
+    """Attitude-filter output: target quaternion and angular momentum (primary frame), with covariance."""
+
+    cycle: int
+    t: float
+    state: np.ndarray  # (7,) q (x,y,z,w), L (N·m·s)
+    cov: np.ndarray  # (7, 7)
+    measurement_used: bool = False
+    rejected_total: int = 0
+    nis: float = float("nan")
+    valid: bool = True
+    reason: str = ""
