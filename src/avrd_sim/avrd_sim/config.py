@@ -15,7 +15,10 @@ TumbleAxis = Union[Literal["yaw", "pitch", "roll"], Vec3]
 class TargetConfig:
     """LDEF truth (INIPAR's run inputs: three initial angles, tumble axis ITUMBL, tumble rate)."""
 
-    initial_ypr_deg: Vec3 = field(default=(0.0, 0.0, 0.0), metadata={"doc": "initial yaw, pitch, roll (3-2-1), deg"})
+    initial_ypr_deg: Vec3 = field(
+        default=(180.0, 0.0, 0.0),
+        metadata={"doc": "initial yaw, pitch, roll (3-2-1), deg; yaw 180 turns the docking face (+x) toward the chase at -x"},
+    )
     tumble_axis: TumbleAxis = field(
         default="pitch", metadata={"doc": "yaw | pitch | roll, or a body-axis vector [x, y, z] (non-principal tumble)"}
     )

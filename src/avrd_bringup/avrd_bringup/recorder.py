@@ -1,0 +1,118 @@
+"""Recorder: every topic of the graph, raw CDR, into a rosbag2 directory with MCAP storage.
+
+Written with rosbags (there is no rosbag2 wheel). Schemas are ``ros2msg`` with ``cdr`` encoding, which is
+what Foxglove and ``mcap-ros2-support`` read; the avrd_msgs definitions are registered from the installed
+``.msg`` files. Besides the graph's own topics the bag gets ``/tf`` (tf2_msgs/TFMessage) and ``/tf_static``,
+re-packed from the TransformStamped topics, so any tf-aware viewer shows the frames.
+The writer is closed on completion, on error and on Ctrl-C (``close()`` is idempotent).
+"""
+from __future__ import annotations
+
+import pathlib
+import struct
+import threading
+from typing import Any
+
+from ament_index_python.packages import get_package_share_directory
+from avrd_common import topics as tp
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from avrd_common.ros_node import LOCKSTEP_QOS
+
+TF_TOPICS = {tp.TF_TARGET, tp.TF_CHASE}
+TF_STATIC_TOPICS = {tp.TF_CAMERA}
+
+
+def avrd_typestore():
+    """The Jazzy typestore plus avrd_msgs, from the installed interface definitions."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    msg_dir = pathlib.Path(get_package_share_directory("avrd_msgs")) / "msg"
+    types: dict[str, Any] = {}
+    for path in sorted(msg_dir.glob("*.msg")):
+        types.update(get_types_from_msg(path.read_text(), f"avrd_msgs/msg/{path.stem}"))
+    store.register(types)
+    return store
+
+
+def _import_type(name: str):
+    pkg, _, cls = name.split("/")
+    module = __import__(f"{pkg}.msg", fromlist=[cls])
+    return getattr(module, cls)
+
+
+class Recorder(Node):
+    """Subscribes (raw) to every topic in avrd_common.topics.GRAPH and writes each message as it arrives."""
+
+    def __init__(self, bag_dir: pathlib.Path, context=None, node_name: str = tp.RECORDER) -> None:
+        super().__init__(node_name, context=context)
+        self.bag_dir = pathlib.Path(bag_dir)
+        self.store = avrd_typestore()
+        self.writer = Writer(self.bag_dir, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self._lock = threading.Lock()
+        self._closed = False
+        self.counts: dict[str, int] = {}
+        self.final_status_seen = False
+        self._conn = {}
+        for topic in tp.GRAPH:
+            self._conn[topic.name] = self.writer.add_connection(topic.name, topic.type, typestore=self.store)
+            qos = LOCKSTEP_QOS if topic.name != tp.CLOCK else QoSProfile(depth=50)
+            self.create_subscription(_import_type(topic.type), topic.name, self._make_cb(topic.name), qos, raw=True)
+        self._tf = self.writer.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=self.store)
+        self._tf_static = self.writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=self.store)
+        self._static_done = False
+
+    def _make_cb(self, topic: str):
+        def cb(raw: bytes) -> None:
+            self.write(topic, raw)
+
+        return cb
+
+    def _stamp_ns(self, topic: str, raw: bytes) -> int:
+        """Log time = the message's sim-time stamp, so Foxglove's timeline is sim time.
+
+        Every graph topic but the MarkerArray starts with a std_msgs/Header (or, /clock, a Time), so the stamp
+        is read straight from the first 8 bytes after the CDR encapsulation header: no full decode per message.
+        """
+        last = getattr(self, "_last_ns", 0)
+        if topic == tp.MARKERS or len(raw) < 12:
+            return last
+        sec, nsec = struct.unpack_from("<iI" if raw[1] == 1 else ">iI", raw, 4)
+        ns = sec * 1_000_000_000 + nsec
+        if topic in TF_TOPICS or (topic in TF_STATIC_TOPICS and not self._static_done):
+            self._write_tf(topic, self.store.deserialize_cdr(raw, self._conn[topic].msgtype), ns)
+        if topic == tp.RUN_STATUS:
+            msg = self.store.deserialize_cdr(raw, self._conn[topic].msgtype)
+            if msg.state in ("finished", "aborted"):
+                self.final_status_seen = True
+                self.final_status = msg
+        return ns
+
+    def _write_tf(self, topic: str, msg, ns: int) -> None:
+        tf_cls = self.store.types["tf2_msgs/msg/TFMessage"]
+        data = self.store.serialize_cdr(tf_cls(transforms=[msg]), "tf2_msgs/msg/TFMessage")
+        if topic in TF_STATIC_TOPICS:
+            if self._static_done:
+                return
+            self._static_done = True
+            self.writer.write(self._tf_static, ns, data)
+        else:
+            self.writer.write(self._tf, ns, data)
+
+    def write(self, topic: str, raw: bytes) -> None:
+        with self._lock:
+            if self._closed:
+                return
+            ns = self._stamp_ns(topic, bytes(raw))
+            self._last_ns = max(ns, getattr(self, "_last_ns", 0))
+            self.writer.write(self._conn[topic], ns, bytes(raw))
+            self.counts[topic] = self.counts.get(topic, 0) + 1
+
+    def close(self) -> None:
+        with self._lock:
+            if not self._closed:
+                self._closed = True
+                self.writer.close()

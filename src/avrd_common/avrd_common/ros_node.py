@@ -1,0 +1,69 @@
+"""Small pieces every AVRD node shares (ROS shell only): QoS, the scenario parameter, main()."""
+from __future__ import annotations
+
+import json
+import signal
+import sys
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+LOCKSTEP_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=50,
+    reliability=ReliabilityPolicy.RELIABLE,
+    # a message published before a late subscriber matched is still delivered to it on matching
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+"""Every lockstep topic: reliable, deep enough for any burst, late joiners get what they missed."""
+
+
+def node_options(scenario: dict[str, Any]) -> dict[str, Any]:
+    """Keyword arguments for ``Node(...)``: sim time on, the scenario as one JSON parameter."""
+    return {
+        "parameter_overrides": [
+            Parameter("use_sim_time", Parameter.Type.BOOL, True),
+            Parameter("scenario", Parameter.Type.STRING, json.dumps(scenario)),
+        ],
+        "automatically_declare_parameters_from_overrides": True,
+    }
+
+
+def scenario_of(node: Node) -> dict[str, Any]:
+    """The validated scenario the runner handed this node (a plain mapping)."""
+    return json.loads(node.get_parameter("scenario").get_parameter_value().string_value)
+
+
+def run_standalone(make_node: Callable[..., Node], argv: list[str] | None = None) -> int:
+    """``main()`` of a node in its own process (``--mode multi``): ``python -m pkg.node SCENARIO.json DOMAIN``."""
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 2:
+        print("usage: python -m <node module> SCENARIO.json DOMAIN_ID", file=sys.stderr)
+        return 2
+    with open(argv[0]) as fh:
+        scenario = json.load(fh)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(argv[1]))
+    node = make_node(scenario, context=ctx)
+    executor = rclpy.executors.SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    stop = {"flag": False}
+
+    def _stop(*_):
+        stop["flag"] = True
+
+    signal.signal(signal.SIGTERM, _stop)
+    signal.signal(signal.SIGINT, _stop)
+    try:
+        while not stop["flag"] and ctx.ok():
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        if ctx.ok():
+            rclpy.shutdown(context=ctx)
+    return 0

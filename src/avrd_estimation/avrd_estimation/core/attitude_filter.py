@@ -1,0 +1,230 @@
+"""Target-attitude filter: INCRPA (eq [19]-[29]), XFORM ("4D1"), and the stage the nodes call.
+
+The update is the report's EKF linearised in the *estimated target body frame* (§V.B.3):
+
+1. P* = X(T)ᵀ P X(T) with X(T) = blockdiag(T, I₃), T = T(q̂) of eq [22] (eq [21], XFORM);
+2. q' = Tᵀ q_meas = q̂* ⊙ q_meas (eq [25]), innovation ν = sign(q'₄) q'₁…₃ (the sign trick: q ≡ −q);
+3. K = P* Gᵀ (R₃ + G P* Gᵀ)⁻¹ with G = [I₃ 0] applied by slicing (eq [23], [24]);
+4. x* = [0,0,0,1, L̂] + K ν (eq [26]); P* ← (I − KG) P* (eq [27], in Joseph form for symmetry/PSD);
+5. q̂ ← T q*, P ← X(T) P* X(T)ᵀ (eq [28], [29]).
+
+Choices where the seed is unclear (digest §4.3, §9):
+
+* **R 4×4 vs G 3×7**: G has three rows, so only the upper-left 3×3 of the reported R (eq [19]) is used: it is the
+  covariance of the vector part of the measurement error quaternion in target axes. R₄₄ = v/100 says the scalar
+  part is nearly exact, which is the unit-norm constraint; it has no row of G to act on, so it is dropped.
+* **The cube in eq [20]**: R comes from the vision stage (NavMeasurement.attitude_cov); the reference formula with
+  r³ is :func:`avrd_estimation.core.measurement_models.atmcov`.
+* **Renormalisation after the update** (not stated in the seed): q* is rebuilt as [v, +√(1 − |v|²)] with v = x*₁…₃
+  (the same reconstruction MPROVE uses for its 3-element error quaternion). Dividing x* by its norm instead would
+  shrink a large first correction (a 90° innovation against the uninformative PA = 10 becomes 70°); for small
+  corrections the two agree to first order. Beyond |v| > 0.995 it falls back to x*/|x*|. **Covariance**: the
+  same map is applied to P* to first order, P* ← N P* Nᵀ with N = ∂q*/∂x* = [[I₃, 0], [−vᵀ/q*₄, 0]] (block-diag
+  with I₃ for L), which removes the unobservable norm direction; a tiny variance ``norm_variance_floor`` is put
+  back along q* so P stays positive definite (Q re-inflates it at the next propagation anyway).
+* **Gate**: the report has none for this filter; an optional χ² gate is available (off by default).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from avrd_common import quaternion as qt
+from avrd_common.types import AttitudeEstimate, NavMeasurement, ThrusterCommand
+from numpy.typing import ArrayLike
+from scipy import linalg
+from scipy.stats import chi2
+
+from ..config import AttitudeFilterConfig
+from . import attitude_dynamics as dyn
+from .validation import check_spd, check_stamp, check_unit_quaternion
+
+_REBUILD_LIMIT = 0.995
+
+
+def xform(p: np.ndarray, t: np.ndarray, inverse: bool = False) -> np.ndarray:
+    """XFORM: P* = X(T)ᵀ P X(T) (eq [21]) or, with ``inverse``, P = X(T) P* X(T)ᵀ (eq [29])."""
+    x = np.eye(7)
+    x[:4, :4] = t
+    out = x @ p @ x.T if inverse else x.T @ p @ x
+    return 0.5 * (out + out.T)
+
+
+def _renormalise(xs_q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit q* from the updated body-frame quaternion and the 4×4 Jacobian N of that map."""
+    v = xs_q[:3]
+    nv = float(np.linalg.norm(v))
+    if nv <= _REBUILD_LIMIT:
+        q4 = math.sqrt(1.0 - nv * nv)
+        n = np.zeros((4, 4))
+        n[:3, :3] = np.eye(3)
+        n[3, :3] = -v / q4
+        return np.append(v, q4), n
+    norm = float(np.linalg.norm(xs_q))
+    q = xs_q / norm
+    return q, (np.eye(4) - np.outer(q, q)) / norm
+
+
+def incrpa(
+    x: np.ndarray, p: np.ndarray, q_meas: ArrayLike, r: np.ndarray, norm_floor: float = 1e-10
+) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """INCRPA: one attitude measurement update. Returns (x, P, NIS, innovation ν); inputs are not modified.
+
+    ``r`` is the 4×4 of eq [19] or its 3×3 vector block. Raises ``np.linalg.LinAlgError`` if the innovation
+    covariance is not positive definite (the stage turns that into a refusal).
+    """
+    q_hat = qt.normalize(x[:4])
+    t = qt.tmat(q_hat)  # [22]
+    ps = xform(p, t)  # [21]
+    q_prime = t.T @ qt.normalize(q_meas)  # [25]
+    s = 1.0 if q_prime[3] >= 0.0 else -1.0
+    nu = s * q_prime[:3]  # predicted error quaternion is the identity
+    r3 = np.asarray(r, dtype=float)[:3, :3]
+    s_mat = r3 + ps[:3, :3]
+    cho = linalg.cho_factor(s_mat)
+    k = linalg.cho_solve(cho, ps[:3, :]).T  # [23]: P* Gᵀ S⁻¹ (7×3)
+    nis = float(nu @ linalg.cho_solve(cho, nu))
+    xs = np.concatenate([qt.IDENTITY, x[4:]]) + k @ nu  # [26]
+    ikg = np.eye(7)
+    ikg[:, :3] -= k
+    ps = ikg @ ps @ ikg.T + k @ r3 @ k.T  # [27], Joseph form
+    qs, n = _renormalise(xs[:4])
+    m = np.eye(7)
+    m[:4, :4] = n
+    ps = m @ ps @ m.T
+    ps[:4, :4] += norm_floor * np.outer(qs, qs)
+    x_new = np.concatenate([t @ qs, xs[4:]])  # [28]
+    return x_new, xform(ps, t, inverse=True), nis, nu  # [29]
+
+
+def attitude_error(
+    state: ArrayLike, cov: np.ndarray, q_true: ArrayLike, l_true: ArrayLike
+) -> tuple[np.ndarray, np.ndarray]:
+    """Estimation error in the filter's own update coordinates, for NEES: (e (6,), P (6×6)).
+
+    e = [vector part of q̂* ⊙ q_true (scalar made ≥ 0), L_true − L̂]; P is the matching block of X(T)ᵀ P X(T).
+    The fourth quaternion direction (the norm) carries no attitude information and is left out.
+    """
+    state = np.asarray(state, dtype=float)
+    q_hat = qt.normalize(state[:4])
+    t = qt.tmat(q_hat)
+    d = qt.canonical(t.T @ qt.normalize(q_true))
+    e = np.concatenate([d[:3], np.asarray(l_true, dtype=float) - state[4:]])
+    idx = [0, 1, 2, 4, 5, 6]
+    ps = xform(np.asarray(cov, dtype=float), t)
+    return e, ps[np.ix_(idx, idx)]
+
+
+class AttitudeFilterStage:
+    """The attitude-filter stage: INCRPA at each measurement epoch, PRPESA to the next (DOCK steps 13, 19).
+
+    ``rejected_total`` counts refused inputs (bad measurement content or stamp, bad ``next_epoch``, gated
+    innovations). A refused input never changes the state.
+    """
+
+    def __init__(self, config: AttitudeFilterConfig, t0: float) -> None:
+        if not isinstance(t0, (int, float)) or not math.isfinite(t0):
+            raise ValueError(f"t0 must be a finite time, got {t0!r}")
+        self.config = config
+        self._inertia_inv = np.diag(1.0 / np.asarray(config.inertia_diag, dtype=float))
+        self._q = np.asarray(config.q_diag, dtype=float)
+        self._x = np.asarray(config.initial_state, dtype=float).copy()
+        self._x[:4] = qt.normalize(self._x[:4])
+        self._p = np.diag(np.asarray(config.initial_cov_diag, dtype=float))
+        self._epoch = float(t0)
+        self._updated = False
+        self._rejected = 0
+        self._note = ""
+        self._gate = float(chi2.ppf(config.gate_probability, 3))
+
+    # --- read-only views -------------------------------------------------------------------
+    @property
+    def state(self) -> np.ndarray:
+        return self._x.copy()
+
+    @property
+    def cov(self) -> np.ndarray:
+        return self._p.copy()
+
+    @property
+    def epoch(self) -> float:
+        return self._epoch
+
+    @property
+    def rejected_total(self) -> int:
+        return self._rejected
+
+    # --- stage API -------------------------------------------------------------------------
+    def on_measurement(self, meas: NavMeasurement) -> AttitudeEstimate:
+        """INCRPA at ``meas.t`` (== the filter epoch), or dead reckoning if the measurement is invalid."""
+        cfg = self.config
+        reason = check_stamp(getattr(meas, "t", None), self._epoch, cfg.epoch_tolerance_s, self._updated)
+        cycle = int(getattr(meas, "cycle", -1))
+        if reason:
+            self._rejected += 1
+            return self._estimate(cycle, False, float("nan"), f"rejected: {reason}", valid=False)
+        self._updated = True
+        if not getattr(meas, "valid", False):
+            return self._estimate(cycle, False, float("nan"), f"dead reckoning: {meas.reason or 'invalid measurement'}")
+        reason = check_unit_quaternion(meas.target_attitude, cfg.quaternion_norm_tolerance, "target_attitude")
+        if not reason:
+            try:
+                r = np.asarray(getattr(meas, "attitude_cov", None), dtype=float)
+            except (TypeError, ValueError):
+                r = np.full((4, 4), np.nan)
+            reason = check_spd(r, 3 if r.shape == (3, 3) else 4, "attitude_cov")
+        if reason:
+            self._rejected += 1
+            return self._estimate(cycle, False, float("nan"), f"rejected: {reason}")
+        try:
+            x, p, nis, _ = incrpa(self._x, self._p, meas.target_attitude, r, cfg.norm_variance_floor)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            self._rejected += 1
+            return self._estimate(cycle, False, float("nan"), f"rejected: update failed ({exc})")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))):
+            self._rejected += 1
+            return self._estimate(cycle, False, float("nan"), "rejected: update produced non-finite values")
+        if cfg.gate_enabled and nis > self._gate:
+            self._rejected += 1
+            return self._estimate(cycle, False, nis, f"rejected: gate (NIS {nis:.3g} > {self._gate:.3g})")
+        self._x, self._p = x, p
+        return self._estimate(cycle, True, nis, "")
+
+    def on_command(self, command: ThrusterCommand, next_epoch: float) -> None:
+        """PRPESA to ``next_epoch`` (the target is torque-free: the command is not needed)."""
+        try:
+            te = float(next_epoch)
+        except (TypeError, ValueError):
+            te = float("nan")
+        if not math.isfinite(te) or te <= self._epoch + self.config.epoch_tolerance_s:
+            self._rejected += 1
+            self._note = f"propagation refused: next_epoch {next_epoch!r} not after epoch {self._epoch:.6f} s"
+            return
+        x, p = dyn.prpesa(
+            self._x, self._p, te - self._epoch, self._inertia_inv, self._q, self.config.max_step_s, self.config.rk2_form
+        )
+        if np.all(np.isfinite(x)) and np.all(np.isfinite(p)):
+            self._x, self._p = x, p
+        else:  # cannot happen with finite inputs; keep the state and say so
+            self._rejected += 1
+            self._note = "propagation produced non-finite values; state kept"
+        self._epoch = te
+        self._updated = False
+
+    def _estimate(self, cycle: int, used: bool, nis: float, reason: str, valid: bool = True) -> AttitudeEstimate:
+        if self._note:
+            reason = f"{reason}; {self._note}" if reason else self._note
+            self._note = ""
+        return AttitudeEstimate(
+            cycle=cycle,
+            t=self._epoch,
+            state=self._x.copy(),
+            cov=self._p.copy(),
+            measurement_used=used,
+            rejected_total=self._rejected,
+            nis=nis,
+            valid=valid,
+            reason=reason,
+        )
+
+

@@ -1,0 +1,255 @@
+"""Monte-Carlo consistency check of both filters (NEES / NIS against χ² bands; Bar-Shalom §5.4).
+
+Scenario (fixed geometry, lockstep DOCK timing):
+
+* **Chase**: starts at (−range, 0, 0) drawn from the position filter's P0 around its initial estimate, fixed
+  attitude (a random few-degree offset from the primary axes, IMU perfect), drifting under the gravity gradient
+  and firing random thrusters (probability ``fire_probability`` per cycle, 1–3 thrusters, 0.1 s … CYCLE_DT) at
+  t_k + 0.6333 s. Each firing's true force is F_j + e_j, e_j drawn from the filter's per-firing error model.
+* **Target**: torque-free tumble at ``tumble_rate_deg_h`` about a random (non-principal) body axis from a random
+  attitude, integrated by RK4 (4 sub-steps per cycle, error < 1e-12 at these rates).
+* **Measurements** drawn from the R the vision stage reports at the *true* range: position noise from ESTCOV
+  eq [30]-[33] (A_c from the IMU), attitude noise q_meas = q ⊙ [δ, √(1−|δ|²)], δ ~ N(0, v I₃), v of eq [19]-[20].
+* ``truth_process_noise`` (default True) adds to the truth, once per cycle, the noise the filters' Q claims
+  (position Q; attitude: q ← normalise(q + w), w ~ N(0, Q_q), L += N(0, Q_L)). This is the *matched* check of the
+  filter equations. With it off the report's Q is much larger than anything in a noise-free torque-free truth,
+  so the attitude filter is conservative (NEES below its band) — reported, not a defect of the equations.
+
+Statistics (definitions):
+
+* NEES per filter per cycle: position e = x − x̂ (6 dof); attitude e = [vector part of q̂*⊙q, L − L̂] with the
+  matching block of the body-frame covariance (6 dof, :func:`attitude_error`). NIS: 3 dof, as computed by the
+  filters (position d² of INCORP; attitude νᵀS⁻¹ν). Averages over ``runs`` and over cycles ≥ ``burn_in``.
+* Band: two-sided 95 % χ² band for an average over ``runs`` samples, [χ²(0.025, N·n), χ²(0.975, N·n)] / N.
+  ``*_in_band`` is True if the cycle-averaged mean lies in that band.
+* ``att_L_converged_cycle``: first cycle from which the filter's σ_L = √(mean over runs of trace P_LL) stays
+  within 10 % of its steady value (the value at the last cycle before the dead-reckoning stretch). In the matched
+  check NEES is in band, so σ_L is also the honest error level; ``att_L_rel_rms_error_steady`` gives that level
+  as RMS‖L̂ − L‖ / RMS‖L‖. ``att_L_within_fraction_cycle``: first cycle from which that relative RMS error stays
+  ≤ ``l_converged_fraction`` (None if never: with the report's Q_L the truth's L random-walks too fast).
+* Dead-reckoning stretch [dr_start, dr_start + dr_length): every measurement invalid (the IMU still arrives).
+  ``*_dr_trace_monotonic``: trace(P) increases at every step of the stretch in every run. ``*_dr_inside_3sigma``:
+  share of (run, step) with NEES ≤ χ²ₙ(0.9973) — the truth inside the 3σ-probability ellipsoid.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
+from avrd_common.geometry import thruster_layout
+from avrd_common.types import ImuSample, NavMeasurement, ThrusterCommand
+from scipy.spatial.transform import Rotation
+from scipy.stats import chi2
+
+from ..config import AttitudeFilterConfig, PositionFilterConfig
+from . import propes
+from .attitude_filter import AttitudeFilterStage, attitude_error
+from .measurement_models import atmcov, atmcov_variance, estcov
+from .position_filter import PositionFilterStage
+
+P_3SIGMA = math.erf(3.0 / math.sqrt(2.0))  # 0.9973
+
+
+def chi2_band(runs: int, dof: int, level: float = 0.95) -> tuple[float, float]:
+    """Two-sided χ² band for the average of ``runs`` independent χ²(dof) samples."""
+    a = 0.5 * (1.0 - level)
+    n = runs * dof
+    return float(chi2.ppf(a, n) / runs), float(chi2.ppf(1.0 - a, n) / runs)
+
+
+def _torque_free_rk4(q: np.ndarray, L: np.ndarray, i_inv: np.ndarray, dt: float, steps: int = 4) -> np.ndarray:
+    """Truth target attitude: RK4 of q̇ = ½ q ⊙ [I⁻¹ A(q) L; 0] with L fixed, renormalised."""
+
+    def f(qq: np.ndarray) -> np.ndarray:
+        return 0.5 * qt.qmul(qq, np.append(i_inv @ (qt.dcm(qq) @ L), 0.0))
+
+    h = dt / steps
+    for _ in range(steps):
+        k1 = f(q)
+        k2 = f(q + 0.5 * h * k1)
+        k3 = f(q + 0.5 * h * k2)
+        k4 = f(q + h * k3)
+        q = qt.normalize(q + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))
+    return q
+
+
+def _nees(e: np.ndarray, p: np.ndarray) -> float:
+    return float(e @ np.linalg.solve(p, e))
+
+
+def run_filter_check(
+    runs: int = 50,
+    seed: int = 0,
+    cycles: int = 120,
+    *,
+    range_m: float = 50.0,
+    tumble_rate_deg_h: float = 2000.0,
+    burn_in: int = 10,
+    dr_start: int | None = None,
+    dr_length: int | None = None,
+    fire_probability: float = 0.5,
+    truth_process_noise: bool = True,
+    l_converged_fraction: float = 0.1,
+    position_config: PositionFilterConfig | None = None,
+    attitude_config: AttitudeFilterConfig | None = None,
+) -> dict:
+    """Run ``runs`` Monte-Carlo runs of ``cycles`` decision cycles and return the statistics (module docstring)."""
+    if runs < 1 or cycles < 2:
+        raise ValueError("need runs ≥ 1 and cycles ≥ 2")
+    dr_start = cycles // 2 if dr_start is None else dr_start
+    dr_length = max(1, cycles // 8) if dr_length is None else dr_length
+    burn_in = min(burn_in, cycles - 1)
+    pcfg = dataclasses.replace(
+        position_config or PositionFilterConfig(), initial_state=(-float(range_m), 0.0, 0.0, 0.0, 0.0, 0.0)
+    )
+    acfg = attitude_config or AttitudeFilterConfig()
+    layout = thruster_layout()
+    i_diag = np.asarray(acfg.inertia_diag, dtype=float)
+    i_inv = np.diag(1.0 / i_diag)
+    q_pos = np.diag([pcfg.q_position_m2] * 3 + [pcfg.q_velocity_m2s2] * 3)
+    q_att = np.asarray(acfg.q_diag, dtype=float)
+    sig = np.asarray(pcfg.thrust_sigmas())
+    mis = math.radians(pcfg.thrust_misalignment_sigma_deg)
+    n_gg = pcfg.mean_motion if pcfg.gravity_gradient else None
+    t0 = c.MEASUREMENT_OFFSET
+    cmd_delay = c.COMMAND_OFFSET - c.MEASUREMENT_OFFSET
+    mass0 = c.EMPTY_MASS + c.INITIAL_FUEL
+
+    shape = (runs, cycles)
+    pos_nees, att_nees = np.full(shape, np.nan), np.full(shape, np.nan)
+    pos_nis, att_nis = np.full(shape, np.nan), np.full(shape, np.nan)
+    pos_tr, att_tr = np.full(shape, np.nan), np.full(shape, np.nan)
+    l_err2, l_norm2, att_l_var = np.full(shape, np.nan), np.full(shape, np.nan), np.full(shape, np.nan)
+    pos_rejected = np.zeros(runs, dtype=int)
+    t_pos = t_att = 0.0
+
+    for run, ss in enumerate(np.random.SeedSequence(seed).spawn(runs)):
+        rng = np.random.default_rng(ss)
+        x_true = np.asarray(pcfg.initial_state) + np.sqrt(np.asarray(pcfg.initial_cov_diag)) * rng.normal(size=6)
+        q_c = qt.from_ypr_deg(*rng.uniform(-10.0, 10.0, 3))
+        rot = qt.dcm(q_c).T
+        m_true = mass0
+        q_t = Rotation.random(rng=rng).as_quat()
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        l_true = qt.dcm(q_t).T @ (i_diag * axis * tumble_rate_deg_h * c.DEG_H_TO_RAD_S)
+        pf = PositionFilterStage(pcfg, layout, mass0, t0)
+        af = AttitudeFilterStage(acfg, t0)
+        truth_firings: list[propes.Firing] = []
+        for k in range(cycles):
+            tk = t0 + k * c.CYCLE_DT
+            rng_true = float(np.linalg.norm(x_true[:3]))
+            valid = not (dr_start <= k < dr_start + dr_length)
+            r_pos = estcov(rng_true, q_c)
+            z = x_true[:3] + np.linalg.cholesky(r_pos) @ rng.normal(size=3)
+            delta = math.sqrt(atmcov_variance(rng_true)) * rng.normal(size=3)
+            q_meas = qt.qmul(q_t, np.append(delta, math.sqrt(max(0.0, 1.0 - delta @ delta))))
+            meas = NavMeasurement(
+                cycle=k, t=tk, valid=valid, reason="" if valid else "docking aid out of view",
+                chase_position=z, position_cov=r_pos, target_attitude=q_meas, attitude_cov=atmcov(rng_true),
+                imu=ImuSample(tk, q_c.copy(), np.zeros(3)),
+            )
+            s = time.perf_counter()
+            pe = pf.on_measurement(meas)
+            t_pos += time.perf_counter() - s
+            s = time.perf_counter()
+            ae = af.on_measurement(meas)
+            t_att += time.perf_counter() - s
+            pos_nees[run, k] = _nees(x_true - pe.state, pe.cov)
+            e, p6 = attitude_error(ae.state, ae.cov, q_t, l_true)
+            att_nees[run, k] = _nees(e, p6)
+            pos_nis[run, k] = pe.nis
+            att_nis[run, k] = ae.nis
+            pos_tr[run, k] = np.trace(pe.cov)
+            att_tr[run, k] = np.trace(ae.cov)
+            l_err2[run, k] = float(np.sum((ae.state[4:] - l_true) ** 2))
+            l_norm2[run, k] = float(l_true @ l_true)
+            att_l_var[run, k] = float(np.trace(ae.cov[4:, 4:]))
+
+            durations = np.zeros(14)
+            if rng.random() < fire_probability:
+                on = rng.choice(14, size=int(rng.integers(1, 4)), replace=False)
+                durations[on] = rng.uniform(0.1, c.CYCLE_DT, size=on.size)
+            t_cmd = tk + cmd_delay
+            cmd = ThrusterCommand(cycle=k, t=t_cmd, durations=durations)
+            s = time.perf_counter()
+            pf.on_command(cmd, tk + c.CYCLE_DT)
+            t_pos += time.perf_counter() - s
+            s = time.perf_counter()
+            af.on_command(cmd, tk + c.CYCLE_DT)
+            t_att += time.perf_counter() - s
+
+            # truth: the same thrust schedule with each firing's actual force F_j + e_j
+            for j in np.flatnonzero(durations):
+                f_nom = layout.force_matrix[:, j]
+                cov = propes.firing_error_cov(f_nom, float(sig[j]), mis)
+                f_true = f_nom + rng.multivariate_normal(np.zeros(3), cov)
+                truth_firings.append(
+                    propes.Firing((k, int(j)), t_cmd, t_cmd + durations[j], f_true, float(np.linalg.norm(f_true)), cov)
+                )
+            res = propes.propagate(
+                x_true, tk, tk + c.CYCLE_DT, truth_firings, rot, m_true, pcfg.fuel_per_impulse,
+                min(pcfg.empty_mass, mass0), n_gg, pcfg.orbit_epoch_s,
+            )
+            x_true, m_true = res.x, res.mass
+            truth_firings = [f for f in truth_firings if f.t_end > tk + c.CYCLE_DT]
+            q_t = _torque_free_rk4(q_t, l_true, i_inv, c.CYCLE_DT)
+            if truth_process_noise:
+                x_true = x_true + np.sqrt(np.diag(q_pos)) * rng.normal(size=6)
+                q_t = qt.normalize(q_t + np.sqrt(q_att[:4]) * rng.normal(size=4))
+                l_true = l_true + np.sqrt(q_att[4:]) * rng.normal(size=3)
+        pos_rejected[run] = pf.rejected_total
+
+    ev = slice(burn_in, cycles)
+    out: dict = {"runs": runs, "cycles": cycles, "burn_in": burn_in, "dr_start": dr_start, "dr_length": dr_length}
+    for name, arr, dof in (
+        ("pos_nees", pos_nees, 6), ("pos_nis", pos_nis, 3), ("att_nees", att_nees, 6), ("att_nis", att_nis, 3)
+    ):
+        finite = np.isfinite(arr)
+        count = finite.sum(axis=0)
+        per_cycle = np.where(count > 0, np.where(finite, arr, 0.0).sum(axis=0) / np.maximum(count, 1), np.nan)
+        sel = per_cycle[ev]
+        sel = sel[np.isfinite(sel)]
+        lo, hi = chi2_band(runs, dof)
+        mean = float(np.mean(sel)) if sel.size else float("nan")
+        out[name] = mean
+        out[f"{name}_band"] = (lo, hi)
+        out[f"{name}_in_band"] = bool(lo <= mean <= hi)
+        out[f"{name}_frac_cycles_in_band"] = float(np.mean((sel >= lo) & (sel <= hi))) if sel.size else 0.0
+        out[f"{name}_per_cycle"] = per_cycle
+
+    ratio = np.sqrt(np.mean(l_err2, axis=0) / np.mean(l_norm2, axis=0))
+    out["att_L_rel_rms_error_per_cycle"] = ratio
+    bad = np.flatnonzero(ratio > l_converged_fraction)
+    conv = 0 if bad.size == 0 else int(bad[-1]) + 1
+    out["att_L_within_fraction_cycle"] = conv if conv < cycles else None
+    # settling of the filter's own σ_L (meaningful whatever Q is): within 10 % of its pre-DR steady value
+    steady_end = min(dr_start, cycles) - 1
+    sig_l = np.sqrt(np.mean(att_l_var, axis=0))
+    out["att_L_sigma_per_cycle"] = sig_l
+    conv = None
+    if steady_end >= 1:
+        ref = sig_l[steady_end]
+        bad = np.flatnonzero(np.abs(sig_l[: steady_end + 1] - ref) > 0.1 * ref)
+        conv = 0 if bad.size == 0 else int(bad[-1]) + 1
+    out["att_L_converged_cycle"] = conv
+    out["att_L_rel_rms_error_steady"] = float(ratio[steady_end]) if steady_end >= 0 else float("nan")
+
+    dr = range(max(dr_start, 1), min(dr_start + dr_length, cycles))
+    for name, tr, nees in (("pos", pos_tr, pos_nees), ("att", att_tr, att_nees)):
+        if len(dr):
+            inc = np.all([tr[:, k] > tr[:, k - 1] for k in dr])
+            inside = float(np.mean(nees[:, dr.start : dr.stop] <= chi2.ppf(P_3SIGMA, 6)))
+        else:
+            inc, inside = False, float("nan")
+        out[f"{name}_dr_trace_monotonic"] = bool(inc)
+        out[f"{name}_dr_inside_3sigma"] = inside
+        out[f"{name}_dr_ok"] = bool(inc and inside >= 0.99)
+    out["pos_rejected_mean"] = float(np.mean(pos_rejected))
+    out["pos_time_per_cycle_s"] = t_pos / (runs * cycles)
+    out["att_time_per_cycle_s"] = t_att / (runs * cycles)
+    return out

@@ -1,0 +1,316 @@
+"""Position filter: INCORP (450) with its gate, KALGAN (433), UPDSTA (434), UPDCOV, PROPES (430), and the stage.
+
+State: chase position and velocity in the primary frame (ESTATE(6), P(6,6)); measurement CVPOS (chase position,
+primary) with R already rotated into primary by the vision stage (ESTCOV, eq [30]-[33]); G = [I₃ 0].
+
+Choices where the seed is unclear (digest §4.4, §9):
+
+* **Gate** ("check for ridiculous value"): the listing tests eᵀ P_rr⁻¹ e ≤ 1.60. Both the number and the matrix are
+  replaced: the innovation e = CVPOS − r̂ has covariance S = P_rr + R, not P_rr (R is never small here — at 300 m
+  √V1 ≈ 70 m — and once the filter has converged P_rr ≪ R, so a P-only test would reject nearly every good
+  measurement and freeze the filter on its own prediction). The threshold is χ²₃(p), p = 0.999 by default (16.27,
+  close to the "16.0" the misplaced decimal point suggests). Rejections are counted.
+* **UPDCOV** P ← (I − KG)P is computed in Joseph form (same value for the optimal K, stays symmetric PSD).
+* **Firing errors as consider states**: while a firing lasts its constant force error e_j (see :mod:`.propes`) is
+  carried as a Schmidt–Kalman consider parameter: the filter keeps P_xe and P_ee but never corrects e_j's mean
+  (K_e = 0). This is what makes a firing that straddles two intervals correlated across them, at the cost of
+  a (6+3m)-square covariance with m ≤ the number of firings in progress (≤ 14 at an epoch).
+* **Mass**: m = m0 − AK Σ F t with the commanded on-times (no fuel gauge in the seed), never below ``empty_mass``.
+* **Attitude for thrust**: the IMU sample of the latest measurement (valid or not); before any IMU sample the
+  firing direction is unknown: no mean acceleration and an isotropic F² per-axis uncertainty.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
+from avrd_common.geometry import ThrusterLayout
+from avrd_common.types import NavMeasurement, PositionEstimate, ThrusterCommand
+from scipy import linalg
+from scipy.stats import chi2
+
+from ..config import N_THRUSTERS, PositionFilterConfig
+from . import propes
+from .validation import check_spd, check_stamp, check_unit_quaternion, check_vector
+
+
+@dataclass
+class UpdateResult:
+    """Outcome of one INCORP call (pure function)."""
+
+    x: np.ndarray
+    p: np.ndarray  # augmented covariance (6+3m)
+    nis: float
+    accepted: bool
+    reason: str = ""
+
+
+def gate_threshold(probability: float, dof: int = 3) -> float:
+    """χ² quantile used by the INCORP gate."""
+    return float(chi2.ppf(probability, dof))
+
+
+def kalgan(p: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, tuple]:
+    """KALGAN: K = P Gᵀ (R + G P Gᵀ)⁻¹ with G = [I₃ 0 …] (any augmented size). Returns K and S's Cholesky."""
+    s = r + p[:3, :3]
+    cho = linalg.cho_factor(0.5 * (s + s.T))
+    return linalg.cho_solve(cho, p[:3, :]).T, cho
+
+
+def incorp(
+    x: np.ndarray, p: np.ndarray, z: np.ndarray, r: np.ndarray, gate: float | None, n_state: int = 6
+) -> UpdateResult:
+    """INCORP: gate, then UPDSTA / UPDCOV on the first ``n_state`` states; the rest are consider states.
+
+    Raises ``np.linalg.LinAlgError`` if P_rr + R is not positive definite.
+    """
+    e = np.asarray(z, dtype=float) - x[:3]
+    k, cho = kalgan(p, r)
+    nis = float(e @ linalg.cho_solve(cho, e))
+    if gate is not None and nis > gate:
+        return UpdateResult(x, p, nis, False, f"gated: innovation d² {nis:.3g} > {gate:.3g}")
+    k[n_state:] = 0.0  # Schmidt: consider states are not corrected
+    x_new = x.copy()
+    x_new[:n_state] += k[:n_state] @ e  # UPDSTA (434)
+    a = np.eye(p.shape[0])
+    a[:, :3] -= k
+    p_new = a @ p @ a.T + k @ r @ k.T  # UPDCOV, Joseph form
+    n = n_state
+    p_new[n:, n:] = p[n:, n:]  # consider block untouched (exact for K_e = 0; removes round-off)
+    return UpdateResult(x_new, 0.5 * (p_new + p_new.T), nis, True)
+
+
+class PositionFilterStage:
+    """The position-filter stage: INCORP at each measurement epoch, PROPES to the next (DOCK steps 12, 18).
+
+    ``rejected_total`` counts refused inputs: measurements with bad content or stamp, gated measurements,
+    refused IMU samples and thruster commands, and a bad ``next_epoch``. A refused input never changes the state.
+    """
+
+    def __init__(self, config: PositionFilterConfig, layout: ThrusterLayout, initial_mass: float, t0: float) -> None:
+        if not isinstance(t0, (int, float)) or not math.isfinite(t0):
+            raise ValueError(f"t0 must be a finite time, got {t0!r}")
+        if not isinstance(initial_mass, (int, float)) or not math.isfinite(initial_mass) or initial_mass <= 0:
+            raise ValueError(f"initial_mass must be a positive finite mass, got {initial_mass!r}")
+        fm = np.asarray(layout.force_matrix, dtype=float)
+        if fm.shape != (3, N_THRUSTERS) or not np.all(np.isfinite(fm)):
+            raise ValueError(f"layout.force_matrix must be a finite (3, {N_THRUSTERS}) array, got {fm.shape}")
+        self.config = config
+        self.layout = layout
+        self._force = fm
+        self._sigmas = np.asarray(config.thrust_sigmas(), dtype=float)
+        self._mis = math.radians(config.thrust_misalignment_sigma_deg)
+        self._gate = gate_threshold(config.gate_probability) if config.gate_enabled else None
+        self._qc = np.diag([config.q_position_m2] * 3 + [config.q_velocity_m2s2] * 3)
+        self._x = np.asarray(config.initial_state, dtype=float).copy()
+        self._p = np.diag(np.asarray(config.initial_cov_diag, dtype=float))
+        self._aug: list[tuple[int, int]] = []  # firing keys carried as consider states, in P order
+        self._firings: list[propes.Firing] = []  # known firings not yet finished
+        self._mass = float(initial_mass)
+        self._min_mass = min(config.empty_mass, float(initial_mass))
+        self._rot: np.ndarray | None = None  # A_cᵀ from the latest IMU sample
+        self._epoch = float(t0)
+        self._updated = False
+        self._rejected = 0
+        self._serial = 0
+        self._note = ""
+
+    # --- read-only views -------------------------------------------------------------------
+    @property
+    def state(self) -> np.ndarray:
+        return self._x.copy()
+
+    @property
+    def cov(self) -> np.ndarray:
+        return self._p[:6, :6].copy()
+
+    @property
+    def epoch(self) -> float:
+        return self._epoch
+
+    @property
+    def mass(self) -> float:
+        """Estimated chase mass, kg (m0 − AK Σ F t)."""
+        return self._mass
+
+    @property
+    def rejected_total(self) -> int:
+        return self._rejected
+
+    # --- stage API -------------------------------------------------------------------------
+    def on_measurement(self, meas: NavMeasurement) -> PositionEstimate:
+        """INCORP at ``meas.t`` (== the filter epoch), or dead reckoning if the measurement is invalid."""
+        cfg = self.config
+        cycle = int(getattr(meas, "cycle", -1))
+        reason = check_stamp(getattr(meas, "t", None), self._epoch, cfg.epoch_tolerance_s, self._updated)
+        if reason:
+            self._rejected += 1
+            return self._estimate(cycle, False, float("nan"), f"rejected: {reason}", valid=False)
+        self._updated = True
+        self._take_imu(getattr(meas, "imu", None))
+        if not getattr(meas, "valid", False):
+            return self._estimate(cycle, False, float("nan"), f"dead reckoning: {meas.reason or 'invalid measurement'}")
+        reason = check_vector(getattr(meas, "chase_position", None), 3, "chase_position") or check_spd(
+            getattr(meas, "position_cov", None), 3, "position_cov"
+        )
+        if reason:
+            self._rejected += 1
+            return self._estimate(cycle, False, float("nan"), f"rejected: {reason}")
+        z = np.asarray(meas.chase_position, dtype=float)
+        r = np.asarray(meas.position_cov, dtype=float)
+        try:
+            res = incorp(self._x, self._p, z, 0.5 * (r + r.T), self._gate)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            self._rejected += 1
+            return self._estimate(cycle, False, float("nan"), f"rejected: update failed ({exc})")
+        if not res.accepted:
+            self._rejected += 1
+            return self._estimate(cycle, False, res.nis, f"rejected: {res.reason}")
+        if not (np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.p))):
+            self._rejected += 1
+            return self._estimate(cycle, False, res.nis, "rejected: update produced non-finite values")
+        self._x, self._p = res.x, res.p
+        return self._estimate(cycle, True, res.nis, "")
+
+    def on_command(self, command: ThrusterCommand, next_epoch: float) -> None:
+        """PROPES from the filter epoch to ``next_epoch`` with every firing overlapping that interval.
+
+        A refused command (bad shape, NaN or negative durations, stamp before the epoch) is counted and left
+        out; the propagation still happens. A bad ``next_epoch`` (not finite, not after the epoch) refuses the
+        whole call and leaves the state untouched.
+        """
+        cfg = self.config
+        try:
+            te = float(next_epoch)
+        except (TypeError, ValueError):
+            te = float("nan")
+        if not math.isfinite(te) or te <= self._epoch + cfg.epoch_tolerance_s:
+            self._rejected += 1
+            self._add_note(f"propagation refused: next_epoch {next_epoch!r} not after epoch {self._epoch:.6f} s")
+            return
+        firings = list(self._firings)
+        reason = self._check_command(command)
+        if reason:
+            self._rejected += 1
+            self._add_note(f"command refused: {reason}")
+        else:
+            firings += self._new_firings(command)
+        self._propagate(firings, te)
+
+    # --- internals -------------------------------------------------------------------------
+    def _take_imu(self, imu: object) -> None:
+        if imu is None:
+            return
+        reason = check_unit_quaternion(getattr(imu, "attitude", None), self.config.quaternion_norm_tolerance, "imu")
+        if reason:
+            self._rejected += 1
+            self._add_note(f"IMU refused: {reason}")
+            return
+        self._rot = qt.dcm(qt.normalize(imu.attitude)).T  # type: ignore[attr-defined]
+
+    def _check_command(self, command: ThrusterCommand) -> str:
+        reason = check_vector(getattr(command, "durations", None), N_THRUSTERS, "durations")
+        if reason:
+            return reason
+        if np.any(np.asarray(command.durations, dtype=float) < 0.0):
+            return "negative duration"
+        try:
+            t = float(command.t)
+        except (TypeError, ValueError):
+            return "command time is not a number"
+        if not math.isfinite(t):
+            return "command time is not finite"
+        if t < self._epoch - self.config.epoch_tolerance_s:
+            return f"command time {t:.6f} s is before the filter epoch {self._epoch:.6f} s"
+        return ""
+
+    def _new_firings(self, command: ThrusterCommand) -> list[propes.Firing]:
+        self._serial += 1
+        out = []
+        t = max(float(command.t), self._epoch)
+        for j, d in enumerate(np.asarray(command.durations, dtype=float)):
+            if d <= 0.0:
+                continue
+            f_body = self._force[:, j].copy()
+            mag = float(np.linalg.norm(f_body))
+            if self._rot is not None:
+                cov, known = propes.firing_error_cov(f_body, float(self._sigmas[j]), self._mis), True
+            else:
+                cov, known = mag * mag * (1.0 + self._sigmas[j] ** 2) * np.eye(3), False
+            out.append(propes.Firing((self._serial, j), t, t + float(d), f_body, mag, cov, known))
+        return out
+
+    def _propagate(self, firings: list[propes.Firing], te: float) -> None:
+        cfg = self.config
+        ta = self._epoch
+        overlapping = [f for f in firings if f.t_start < te and f.t_end > ta]
+        carried = {k: i for i, k in enumerate(self._aug)}
+        new = [f for f in overlapping if f.key not in carried]
+        # augmented covariance: existing consider states first, then the firings that start now
+        keys = self._aug + [f.key for f in new]
+        n_old = self._p.shape[0]
+        p = np.zeros((n_old + 3 * len(new),) * 2)
+        p[:n_old, :n_old] = self._p
+        for i, f in enumerate(new):
+            s = n_old + 3 * i
+            p[s : s + 3, s : s + 3] = f.err_cov
+        by_key = {f.key: f for f in firings}
+        aug_firings = [by_key[k] for k in keys if k in by_key]
+        res = propes.propagate(
+            self._x,
+            ta,
+            te,
+            aug_firings,
+            self._rot,
+            self._mass,
+            cfg.fuel_per_impulse,
+            self._min_mass,
+            cfg.mean_motion if cfg.gravity_gradient else None,
+            cfg.orbit_epoch_s,
+        )
+        m = np.eye(p.shape[0])
+        m[:6, :6] = res.phi
+        sens = {f.key: s for f, s in zip(aug_firings, res.sens, strict=True)}
+        for i, k in enumerate(keys):
+            if k in sens:
+                m[:6, 6 + 3 * i : 9 + 3 * i] = sens[k]
+        p = m @ p @ m.T
+        p[:6, :6] += self._qc * ((te - ta) / c.CYCLE_DT)
+        # firings that are over leave the consider set (marginalisation: drop their rows and columns)
+        tol = cfg.epoch_tolerance_s
+        keep = [i for i, k in enumerate(keys) if k in by_key and by_key[k].t_end > te + tol]
+        idx = list(range(6)) + [6 + 3 * i + d for i in keep for d in range(3)]
+        p = p[np.ix_(idx, idx)]
+        if not (np.all(np.isfinite(res.x)) and np.all(np.isfinite(p))):
+            self._rejected += 1
+            self._add_note("propagation produced non-finite values; state kept")
+            return
+        self._x = res.x
+        self._p = 0.5 * (p + p.T)
+        self._aug = [keys[i] for i in keep]
+        self._firings = [f for f in firings if f.t_end > te + tol]
+        self._mass = res.mass
+        self._epoch = te
+        self._updated = False
+
+    def _add_note(self, note: str) -> None:
+        self._note = f"{self._note}; {note}" if self._note else note
+
+    def _estimate(self, cycle: int, used: bool, nis: float, reason: str, valid: bool = True) -> PositionEstimate:
+        if self._note:
+            reason = f"{reason}; {self._note}" if reason else self._note
+            self._note = ""
+        return PositionEstimate(
+            cycle=cycle,
+            t=self._epoch,
+            state=self._x.copy(),
+            cov=self._p[:6, :6].copy(),
+            measurement_used=used,
+            rejected_total=self._rejected,
+            nis=nis,
+            valid=valid,
+            reason=reason,
+        )

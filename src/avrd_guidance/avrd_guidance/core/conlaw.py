@@ -1,0 +1,125 @@
+"""CONLAW: translational and attitude control laws producing body impulses (the seed has no CONLAW body).
+
+Report (§IV, §VI.B, DOCK's variable list): CONLAW drives the chase into a goal "box" with upper and
+lower limits within a desired time; the new (Phase 3) law uses a widened deadband, the largest single
+fuel saver against slowly tumbling targets; attitude is controlled on RPY's yaw, pitch and roll errors;
+the guidance must back away when confidence in the position estimate decays (§II, dead reckoning).
+
+Design (choices, documented):
+
+* Translation: the goal box is centred on the goal with half-width max(box_min, frac × tip distance)
+  per chase axis (frac widened in phase 3). Outside the box the velocity command is (goal − x)/T_d
+  relative to the goal's own velocity, capped at clip(tip distance / τ_cap, v_contact, v_max); on the
+  aligned final approach a closing-speed floor ``contact_speed_mps`` keeps the chase moving to contact.
+  The velocity error is zeroed per axis inside a deadband (widened in phase 3), and the impulse is
+  m Δv: a deadbeat bang-bang pulse sized from the velocity error, mass and thrust by
+  :func:`avrd_guidance.core.allocate.impulse_durations`.
+* Back-away: when k·σ of the position estimate exceeds the chase's clearance to the target surface,
+  the velocity command is radially away from the target at ``backaway_speed_mps``.
+* Attitude, per axis: no action inside the error and rate deadbands; otherwise a rate command
+  −clip(e/τ, ±ω_max) (zero inside the error deadband), and an angular impulse I (ω_cmd − ė).
+* Chase inertia: INERCV + FULDIS (m − MEMPTV) (INIPAR, digest §3.2).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from avrd_common import constants as c
+
+from ..config import GuidanceConfig
+
+Profile = Literal["phase3", "phase2"]
+
+
+def chase_inertia_diag(mass: float) -> np.ndarray:
+    """Chase principal inertia (kg·m²) for the current mass: INERCV + FULDIS·(m − MEMPTV)."""
+    fuel = max(float(mass) - c.EMPTY_MASS, 0.0)
+    return np.asarray(c.EMPTY_INERTIA_DIAG) + np.asarray(c.FUEL_INERTIA_PER_KG_DIAG) * fuel
+
+
+def deadbands(config: GuidanceConfig, profile: Profile) -> tuple[float, float]:
+    """(goal-box fraction of range, velocity deadband m/s): widened for phase 3, narrow for phase 2."""
+    if profile == "phase2":
+        return config.box_frac_phase2, config.dv_deadband_phase2_mps
+    return config.box_frac_phase3, config.dv_deadband_phase3_mps
+
+
+def speed_cap(tip_distance: float, config: GuidanceConfig) -> float:
+    """Closing-speed cap: tip distance / τ_cap, between the contact speed and the long-range maximum."""
+    cap = min(tip_distance / config.speed_cap_time_s, config.speed_max_mps)
+    return float(max(cap, config.contact_speed_mps))
+
+
+@dataclass
+class TranslationCommand:
+    """CONLAW translation output."""
+
+    impulse_body: np.ndarray  # N·s, chase axes
+    v_cmd: np.ndarray  # commanded velocity relative to the goal, primary frame
+    dv_body: np.ndarray  # velocity change asked for (after the deadband), chase axes
+    in_box: bool
+    backing_away: bool
+
+
+def translation_control(
+    chase_pos: np.ndarray,
+    chase_vel: np.ndarray,
+    goal: np.ndarray,
+    goal_vel: np.ndarray,
+    a_c: np.ndarray,
+    mass: float,
+    tip_distance: float,
+    config: GuidanceConfig,
+    profile: Profile = "phase3",
+    final_approach: bool = False,
+    backaway_dir: np.ndarray | None = None,
+) -> TranslationCommand:
+    """Velocity command toward the goal box (or away, when ``backaway_dir`` is given) → body impulse."""
+    frac, dv_db = deadbands(config, profile)
+    a_c = np.asarray(a_c, dtype=float)
+    err = np.asarray(goal, dtype=float) - np.asarray(chase_pos, dtype=float)
+    box = max(config.box_min_m, frac * tip_distance)
+    err_b = a_c @ err
+    in_box = bool(np.all(np.abs(err_b) <= box))
+    goal_vel = np.asarray(goal_vel, dtype=float)
+    if backaway_dir is not None:
+        v_cmd = np.asarray(backaway_dir, dtype=float) * config.backaway_speed_mps
+        v_des = v_cmd
+    else:
+        err_b = np.where(np.abs(err_b) > box, err_b, 0.0)
+        v_cmd = a_c.T @ (err_b / config.desired_time_s)
+        speed = float(np.linalg.norm(v_cmd))
+        cap = speed_cap(tip_distance, config)
+        if speed > cap:
+            v_cmd *= cap / speed
+        elif final_approach and 0.0 < speed < config.contact_speed_mps:
+            v_cmd *= config.contact_speed_mps / speed
+        v_des = goal_vel + v_cmd
+    dv_b = a_c @ (v_des - np.asarray(chase_vel, dtype=float))
+    dv_b = np.where(np.abs(dv_b) >= dv_db, dv_b, 0.0)
+    return TranslationCommand(float(mass) * dv_b, v_cmd, dv_b, in_box, backaway_dir is not None)
+
+
+def needs_backaway(sigma: float, clearance: float, config: GuidanceConfig) -> bool:
+    """Dead-reckoning back-away test: k·σ of the position estimate larger than the clearance to the target."""
+    return bool(config.backaway_sigma_k * sigma > clearance)
+
+
+def attitude_control(
+    errors: np.ndarray, error_rates: np.ndarray, inertia_diag: np.ndarray, config: GuidanceConfig
+) -> np.ndarray:
+    """Angular impulse (N·m·s, chase axes) from (roll, pitch, yaw) errors and their rates (rad, rad/s)."""
+    e = np.asarray(errors, dtype=float)
+    ed = np.asarray(error_rates, dtype=float)
+    db_e = np.radians(config.att_deadband_deg)
+    db_r = np.radians(config.att_rate_deadband_deg_s)
+    w_max = np.radians(config.att_rate_max_deg_s)
+    outside = np.abs(e) > db_e
+    w_cmd = np.where(outside, -np.clip(e / config.att_time_constant_s, -w_max, w_max), 0.0)
+    dw = w_cmd - ed
+    quiet = (~outside & (np.abs(ed) <= db_r)) | (np.abs(dw) <= db_r)
+    dw = np.where(quiet, 0.0, dw)
+    return np.asarray(inertia_diag, dtype=float) * dw

@@ -1,0 +1,181 @@
+"""The paper's guidance (THRUST with RPY, SETGOL, MODGOL, CONLAW) on the filters' estimates.
+
+Profiles:
+
+* ``"phase3"`` (the report's new system): position estimate + attitude/momentum estimate; RPY anticipates
+  one decision interval (eq [39]–[42]), SETGOL anticipates min(0.2 s/m × range, 20 s) with RK2 and
+  feeds the port's velocity forward; widened deadband.
+* ``"phase2"`` (the old system, §VI.A/§VII): no attitude filter: the raw measured target attitude
+  (``meas.target_attitude``; the last valid one is kept while measurements are invalid) with no rate
+  knowledge, so the chase heads for the instantaneous port position (no anticipation, no port velocity);
+  narrow deadband.
+
+Choices (seed unclear, documented):
+
+* The estimates are brought to the command time by Euler propagation (thrusters off) plus the part of
+  the previous command's impulse fired after the estimate epoch, which the filter has not yet seen
+  (the thrust changes 0.6333 s after the 4th flash, digest §2). The position covariance is carried with
+  Φ = [[I, Δt I], [0, I]].
+* RPY (phase 3) propagates the estimates CYCLE_DT beyond the estimate epoch (the end of the decision
+  interval); phase 2 uses the errors at the command time.
+* The chase attitude and rate come from ``meas.imu`` (the last sample is kept if a measurement has none),
+  propagated to the command time with the IMU rate.
+* Guidance books its own fuel: mass = ``initial_mass_kg`` − Σ AK·F·duration of its commands.
+* Bad input (non-finite state, non-positive-definite covariance, missing attitude, no IMU yet) ⇒ hold:
+  all durations 0 and ``hold_reason`` set. An invalid measurement is not bad input: guidance still answers.
+* Lens: "long" beyond 15 m of estimated range (DOCK), "short" inside.
+"""
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+from avrd_common.geometry import Geometry, ThrusterLayout
+from avrd_common.types import AttitudeEstimate, ImuSample, NavMeasurement, PositionEstimate, ThrusterCommand
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
+
+from ..config import GuidanceConfig
+from .rpy import predicted_rpy_errors, rpy_errors, target_body_rate
+from .setgol import predict_attitude_rk2
+from .thrust import Knowledge, lens_for_range, plan, unseen_dv
+
+
+def _finite_array(x: object, shape: tuple[int, ...]) -> np.ndarray | None:
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return a if a.shape == shape and np.all(np.isfinite(a)) else None
+
+
+def _pd(cov: object, n: int) -> np.ndarray | None:
+    """The covariance if finite, (nearly) symmetric and positive definite, else None."""
+    p = _finite_array(cov, (n, n))
+    if p is None or not np.allclose(p, p.T, rtol=1e-6, atol=1e-9 * max(1.0, float(np.abs(p).max()))):
+        return None
+    try:
+        np.linalg.cholesky(0.5 * (p + p.T))
+    except np.linalg.LinAlgError:
+        return None
+    return p
+
+
+class PaperGuidance:
+    """The report's guidance for one profile; one :meth:`step` per decision cycle."""
+
+    def __init__(
+        self,
+        config: GuidanceConfig,
+        profile: Literal["phase3", "phase2"],
+        layout: ThrusterLayout,
+        geometry: Geometry,
+    ) -> None:
+        if profile not in ("phase3", "phase2"):
+            raise ValueError(f"profile must be 'phase3' or 'phase2', got {profile!r}")
+        self.config = config
+        self.profile = profile
+        self.layout = layout
+        self.geometry = geometry
+        self.mass = float(config.initial_mass_kg)
+        self._imu: ImuSample | None = None
+        self._raw_q_t: np.ndarray | None = None
+        self._last: ThrusterCommand | None = None
+        self._inv_i_t = 1.0 / np.asarray(config.target_inertia_diag, dtype=float)
+
+    # --- helpers ----------------------------------------------------------------------------------
+    def _hold(self, cycle: int, t_cmd: float, reason: str, lens: str = "long") -> tuple[ThrusterCommand, dict]:
+        cmd = ThrusterCommand(cycle, t_cmd, np.zeros(14), lens, "hold", reason)  # type: ignore[arg-type]
+        self._last = cmd
+        return cmd, {"mode": "hold", "hold_reason": reason, "goal": np.full(3, np.nan), "profile": self.profile}
+
+    def _target(self, att: AttitudeEstimate | None, meas: NavMeasurement) -> tuple[np.ndarray, np.ndarray, float] | str:
+        """(q_t, L, epoch) or a hold reason."""
+        if self.profile == "phase2":
+            q_raw = _finite_array(meas.target_attitude, (4,))
+            if meas.valid and q_raw is not None and np.linalg.norm(q_raw) > 0.0:
+                self._raw_q_t = q_raw / np.linalg.norm(q_raw)
+            if self._raw_q_t is None:
+                return "no valid target attitude measurement yet"
+            return self._raw_q_t, np.zeros(3), float("nan")
+        if att is None:
+            return "no attitude estimate (phase3 needs the attitude filter)"
+        x = _finite_array(att.state, (7,))
+        if x is None or np.linalg.norm(x[:4]) == 0.0:
+            return "attitude estimate is not finite"
+        if _pd(att.cov, 7) is None:
+            return "attitude covariance is not positive definite"
+        if not att.valid:
+            return f"attitude estimate invalid: {att.reason}"
+        return x[:4] / np.linalg.norm(x[:4]), x[4:], float(att.t)
+
+    # --- one decision cycle -----------------------------------------------------------------------
+    def step(
+        self,
+        cycle: int,
+        t_cmd: float,
+        pos: PositionEstimate,
+        att: AttitudeEstimate | None,
+        meas: NavMeasurement,
+    ) -> tuple[ThrusterCommand, dict[str, Any]]:
+        """Thruster command for the cycle and the guidance status (mode, goal, margins, errors)."""
+        state = _finite_array(pos.state, (6,))
+        if state is None:
+            return self._hold(cycle, t_cmd, "position estimate is not finite")
+        p = _pd(pos.cov, 6)
+        if p is None:
+            return self._hold(cycle, t_cmd, "position covariance is not positive definite")
+        lens = lens_for_range(float(np.linalg.norm(state[:3])), self.config)
+        if not pos.valid:
+            return self._hold(cycle, t_cmd, f"position estimate invalid: {pos.reason}", lens)
+        if not np.isfinite(t_cmd) or not np.isfinite(pos.t):
+            return self._hold(cycle, t_cmd, "non-finite time", lens)
+        if meas.imu is not None and _finite_array(meas.imu.attitude, (4,)) is not None \
+                and _finite_array(meas.imu.rate_body, (3,)) is not None and np.linalg.norm(meas.imu.attitude) > 0:
+            self._imu = meas.imu
+        if self._imu is None:
+            return self._hold(cycle, t_cmd, "no IMU sample yet", lens)
+        tgt = self._target(att, meas)
+        if isinstance(tgt, str):
+            return self._hold(cycle, t_cmd, tgt, lens)
+        q_t, l_t, t_att = tgt
+
+        w_c = np.asarray(self._imu.rate_body, dtype=float)
+        q_c = qt.integrate_body_rate(qt.normalize(self._imu.attitude), w_c, max(t_cmd - self._imu.t, 0.0))
+        a_c = qt.dcm(q_c)
+        dt = max(t_cmd - pos.t, 0.0)
+        dv = unseen_dv(self._last, self.layout, pos.t, t_cmd, a_c, self.mass)
+        x_cmd = state[:3] + state[3:] * dt + 0.5 * dv * dt
+        v_cmd = state[3:] + dv
+        phi = np.block([[np.eye(3), dt * np.eye(3)], [np.zeros((3, 3)), np.eye(3)]])
+        p_cmd = (phi @ p @ phi.T)[:3, :3]
+
+        if self.profile == "phase3":
+            q_t_epoch = predict_attitude_rk2(q_t, l_t, self._inv_i_t, pos.t - t_att) if pos.t > t_att else q_t
+            w_t_epoch = target_body_rate(q_t_epoch, l_t, self._inv_i_t)
+            pos_state = np.concatenate([state[:3], state[3:] + dv])
+            errors = predicted_rpy_errors(pos_state, a_c, q_t_epoch, w_t_epoch, self.geometry.target_docking_tip)
+            q_t_cmd = predict_attitude_rk2(q_t, l_t, self._inv_i_t, max(t_cmd - t_att, 0.0))
+            w_t = target_body_rate(q_t_cmd, l_t, self._inv_i_t)
+        else:
+            q_t_cmd, w_t = q_t, np.zeros(3)
+            errors = rpy_errors(x_cmd, a_c, qt.dcm(q_t_cmd), self.geometry.target_docking_tip)
+
+        know = Knowledge(x_cmd, v_cmd, q_c, w_c, self.mass, q_t_cmd, l_t, w_t, p_cmd)
+        durations, status = plan(
+            know, self.config, self.layout, self.geometry, self.profile, self.profile == "phase3", errors
+        )
+        durations = np.clip(durations, 0.0, c.CYCLE_DT)
+        self.mass -= c.FUEL_PER_IMPULSE * float(self.layout.forces @ durations)
+        lens = lens_for_range(float(np.linalg.norm(x_cmd)), self.config)
+        cmd = ThrusterCommand(cycle, t_cmd, durations, lens, status["mode"])  # type: ignore[arg-type]
+        self._last = cmd
+        status.update(
+            profile=self.profile,
+            hold_reason="",
+            measurement_valid=bool(meas.valid),
+            mass_kg=self.mass,
+            errors_deg=status["rpy_errors_deg"],
+        )
+        return cmd, status

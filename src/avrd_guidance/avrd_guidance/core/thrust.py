@@ -1,0 +1,130 @@
+"""THRUST: one decision cycle's strategy (SETGOL → MODGOL → CONLAW → SELECT) from what guidance knows.
+
+The report's THRUST (DOCK step 16) turns the estimates and RPY's errors into thruster forces through
+STRAT, SETGOL, MODGOL, CONLAW and SELECT (digest §7; no bodies in the seed). Here the same chain serves
+both the truth-fed oracle and the paper guidance: each builds a :class:`Knowledge` (truth or estimates,
+all at the command time) and calls :func:`plan`.
+
+Choices: the clearance used by the back-away test is the distance from the chase CoM to the target
+cylinder (:func:`avrd_guidance.core.modgol.cylinder_distance`); the goal MODGOL substitutes is fixed in
+the primary frame (its velocity is zero); the aligned final approach (contact-speed floor) is when the
+straight path is clear, no misalignment allowance is added, and the fixture tips are within
+``final_approach_m``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from avrd_common.geometry import Geometry, ThrusterLayout
+from avrd_common.types import ThrusterCommand
+
+from avrd_common import quaternion as qt
+
+from ..config import GuidanceConfig
+from .allocate import impulse_durations
+from .conlaw import Profile, attitude_control, chase_inertia_diag, needs_backaway, translation_control
+from .modgol import cylinder_distance, modify_goal
+from .rpy import rpy_error_rates, rpy_errors
+from .setgol import set_goal
+
+
+@dataclass
+class Knowledge:
+    """What the strategy works from, at the command time (primary frame, SI)."""
+
+    chase_pos: np.ndarray  # (3,)
+    chase_vel: np.ndarray  # (3,)
+    q_c: np.ndarray  # chase attitude (IMU)
+    w_c_body: np.ndarray  # chase body rate (IMU)
+    mass: float
+    q_t: np.ndarray  # target attitude
+    l_t: np.ndarray  # target angular momentum, primary frame
+    w_t_body: np.ndarray  # target body rate used for the goal velocity and error rates
+    pos_cov: np.ndarray  # (3, 3) position covariance (zeros for the oracle)
+
+
+def plan(
+    k: Knowledge,
+    config: GuidanceConfig,
+    layout: ThrusterLayout,
+    geometry: Geometry,
+    profile: Profile = "phase3",
+    anticipate: bool = True,
+    errors: np.ndarray | None = None,
+) -> tuple[np.ndarray, dict[str, Any]]:
+    """Durations (14,) and a status dict for one cycle. ``errors``: RPY's (roll, pitch, yaw), else computed now."""
+    a_c, a_t = qt.dcm(k.q_c), qt.dcm(k.q_t)
+    h_dt, h_dc = geometry.target_docking_tip, geometry.chase_docking_tip
+    pos_state = np.concatenate([k.chase_pos, k.chase_vel])
+    if errors is None:
+        errors = rpy_errors(k.chase_pos, a_c, a_t, h_dt)
+    rates = rpy_error_rates(pos_state, k.q_c, k.w_c_body, k.q_t, k.w_t_body, h_dt)
+
+    goal = set_goal(k.chase_pos, a_c, k.q_t, k.l_t, k.pos_cov, h_dt, h_dc, config, anticipate, rate_body=k.w_t_body)
+    mod = modify_goal(k.chase_pos, goal.position, config.safe_radius_m, config.detour_step_deg)
+    goal_pos, goal_vel = mod.goal, (np.zeros(3) if mod.modified else goal.velocity)
+
+    chase_tip = k.chase_pos + a_c.T @ h_dc
+    tip_distance = float(np.linalg.norm(chase_tip - goal.tip))
+    clearance = float(cylinder_distance(a_t @ k.chase_pos, geometry.target_half_length, geometry.target_radius))
+    sigma = float(np.sqrt(max(float(np.trace(k.pos_cov)), 0.0)))
+    back = needs_backaway(sigma, clearance, config)
+    rng = float(np.linalg.norm(k.chase_pos))
+    away = k.chase_pos / rng if back and rng > 0.0 else None
+    final = (not mod.modified) and goal.misalign_allowance_m == 0.0 and tip_distance < config.final_approach_m
+    tc = translation_control(
+        k.chase_pos, k.chase_vel, goal_pos, goal_vel, a_c, k.mass, tip_distance, config, profile, final, away
+    )
+    torque_impulse = attitude_control(errors, rates, chase_inertia_diag(k.mass), config)
+    durations = impulse_durations(tc.impulse_body, torque_impulse, layout, config.max_pulse_s, config.min_pulse_s)
+
+    mode = "box" if tc.in_box else "approach"
+    mode = "backaway" if back else "detour" if mod.modified else "final" if final else mode
+    status: dict[str, Any] = {
+        "mode": mode,
+        # keys of avrd_msgs/GuidanceStatus (attitude_error is yaw, pitch, roll in rad there)
+        "range_estimate": rng,
+        "attitude_error": np.array([errors[2], errors[1], errors[0]]),
+        "safety_margin": goal.sigma_margin_m,
+        "misalignment_allowance": goal.misalign_allowance_m,
+        "anticipation_time": goal.anticipation_s,
+        "goal": goal_pos,
+        "setgol_goal": goal.position,
+        "goal_velocity": goal_vel,
+        "anticipation_s": goal.anticipation_s,
+        "standoff_m": goal.standoff_m,
+        "sigma_margin_m": goal.sigma_margin_m,
+        "misalign_allowance_m": goal.misalign_allowance_m,
+        "misalignment_deg": goal.misalignment_deg,
+        "modgol_closest_m": mod.closest_approach,
+        "clearance_m": clearance,
+        "sigma_m": sigma,
+        "tip_distance_m": tip_distance,
+        "range_m": rng,
+        "rpy_errors_deg": np.degrees(errors),
+        "rpy_rates_deg_s": np.degrees(rates),
+        "dv_body": tc.dv_body,
+        "torque_impulse": torque_impulse,
+    }
+    return durations, status
+
+
+def unseen_dv(
+    last: ThrusterCommand | None, layout: ThrusterLayout, t_from: float, t_to: float, a_c: np.ndarray, mass: float
+) -> np.ndarray:
+    """Velocity change (primary) from the part of the previous command fired between t_from and t_to.
+
+    The estimate (or the oracle's truth) refers to the 4th flash; the previous command keeps firing after it
+    until the new command time (digest §2), and neither the estimate nor the truth at the epoch contains it.
+    """
+    if last is None or not t_to > t_from:
+        return np.zeros(3)
+    on = np.clip(np.minimum(last.t + last.durations, t_to) - max(last.t, t_from), 0.0, None)
+    return np.asarray(a_c, dtype=float).T @ (layout.force_matrix @ on) / mass
+
+
+def lens_for_range(range_m: float, config: GuidanceConfig) -> str:
+    """DOCK's lens switch: "long" beyond ``lens_switch_range_m`` of (estimated) range, "short" inside."""
+    return "long" if range_m > config.lens_switch_range_m else "short"

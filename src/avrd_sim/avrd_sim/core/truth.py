@@ -1,0 +1,237 @@
+"""The truth model both the sim node and the no-ROS pipeline drive: DOCK's truth side, explicit in/out.
+
+One decision cycle (DOCK, 400; digest §2), t₀ = first flash:
+
+* :meth:`TruthModel.begin_cycle` records the truth at the four flashes t₀ + k/30 (lamps 2, 1, 3, 2), samples
+  the IMU at the 4th flash (the measurement epoch), then advances to the thruster command change
+  t₀ + 22/30 with the previous command's thrust still on (DOCK steps 1–9);
+* the graph (vision, filters, guidance) computes a :class:`ThrusterCommand`;
+* :meth:`TruthModel.end_cycle` applies it and advances 0.5 s to the next first flash (DOCK step 17), so a
+  cycle lasts 37/30 s.
+
+Propagation (PROPTR, 420): one flat state (chase STATE(14) then the target quaternion; the target's
+momentum is constant), classical RK4 sub-steps of ``step``, split exactly at every thruster switch-off and
+at fuel exhaustion so thrust is constant within a sub-step; quaternions re-normalised after each sub-step;
+the outcome (:mod:`.outcome`) checked after every sub-step (docked, crashed, then fuel_exhausted, then
+time_limit: propagation never passes ``time_limit``). Once an outcome is set the state freezes: later
+calls return at once and ``begin_cycle`` reports the frozen truth at every flash (callers check
+``outcome`` after each call). Inside ``advance`` the state is a plain list of floats (list arithmetic beats
+numpy's per-call overhead on 18 numbers); dataclasses are built only at the API boundary.
+
+Randomness (INIPAR's RANFN): ``np.random.SeedSequence(seed).spawn(3)`` gives independent streams for the
+initial state, the thrust errors and the IMU. Same seed and commands ⇒ bit-identical trajectory.
+
+Choices: every command draws 14 thrust errors (one per thruster, used by those that fire), so the stream
+does not depend on which thrusters fire; a firing's magnitude factor 1 + ε is clipped at 0. A thruster
+commanded on while the tank is empty ends the run as ``fuel_exhausted``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from avrd_common.geometry import Geometry, ThrusterLayout
+from avrd_common.types import ChaseTruth, CycleInput, FlashTruth, Lens, TargetTruth, ThrusterCommand
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
+from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig
+
+from . import chase as ch
+from .imu import imu_sample
+from .outcome import DockingMetrics, Outcome, detect, docking_metrics
+from .rk4 import rk4_step_floats
+from .target import initial_target_state, target_derivative
+from .target import rate_body as target_rate_body
+
+_EPS_T = 1e-12
+
+
+class TruthModel:
+    """Chase and target truth with thrusters, IMU and outcome detection (see the module docstring)."""
+
+    def __init__(self, target: TargetConfig, chase: ChaseConfig, imu: ImuConfig, layout: ThrusterLayout,
+                 geometry: Geometry, seed: int, step: float = c.FLASH_DT, time_limit: float = 600.0,
+                 docking_radius: float = c.DOCKING_RADIUS) -> None:
+        if not (math.isfinite(step) and step > 0.0):
+            raise ValueError(f"TruthModel: step must be positive and finite, got {step!r}")
+        if not (math.isfinite(time_limit) and time_limit > 0.0):
+            raise ValueError(f"TruthModel: time_limit must be positive and finite, got {time_limit!r}")
+        if not (math.isfinite(docking_radius) and docking_radius >= 0.0):
+            raise ValueError(f"TruthModel: docking_radius must be >= 0, got {docking_radius!r}")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"TruthModel: seed must be a non-negative integer, got {seed!r}")
+        self._step, self._time_limit, self._docking_radius = float(step), float(time_limit), float(docking_radius)
+        self._geometry, self._imu_cfg = geometry, imu
+        self._dock_reach = (float(np.linalg.norm(geometry.chase_docking_tip))
+                            + float(np.linalg.norm(geometry.target_docking_tip)) + self._docking_radius)
+        self._clear_range = max(self._dock_reach, float(np.linalg.norm(geometry.chase_half_size))
+                                + math.hypot(geometry.target_half_length, geometry.target_radius) + 0.01)
+        self._sigma_thrust = float(chase.thrust_error_sigma)
+        self._layout = layout
+        s_init, s_thrust, s_imu = np.random.SeedSequence(int(seed)).spawn(3)
+        self._rng_init = np.random.default_rng(s_init)
+        self._rng_thrust = np.random.default_rng(s_thrust)
+        self._rng_imu = np.random.default_rng(s_imu)
+
+        tt = initial_target_state(target)
+        self._target_inertia = tuple(float(v) for v in target.inertia_diag)
+        self._target_L = tuple(float(v) for v in tt.angular_momentum)
+
+        pos = self._rng_init.normal(chase.initial_position_m, chase.initial_position_sigma_m)
+        vel = self._rng_init.normal(chase.initial_velocity_mps, chase.initial_velocity_sigma_mps)
+        att = ch.pointing_attitude(pos) if chase.point_at_target else None
+        if att is None:
+            att = qt.from_ypr_deg(*chase.initial_ypr_deg)
+        self._initial_fuel = float(chase.fuel_kg)
+        # flat state as plain floats inside advance (fast); numpy arrays only at the API boundary
+        self._y: list[float] = np.concatenate(
+            [ch.pack_state(pos, vel, np.zeros(3), att, c.EMPTY_MASS + chase.fuel_kg), tt.attitude]).tolist()
+        self._t = 0.0
+        self.cycle = 0
+        self.outcome: Outcome | None = None
+        self._lens: Lens = "long"
+        self._off_time = np.full(14, -np.inf)  # absolute switch-off time of each thruster
+        self._gain = np.ones(14)  # 1 + ε of the current firing
+        self._force = (0.0, 0.0, 0.0)
+        self._torque = (0.0, 0.0, 0.0)
+        self._mdot = 0.0
+        self._any_on = False
+        self._next_change = math.inf
+
+    # --- state at the API boundary ------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        return self._t
+
+    @property
+    def fuel(self) -> float:
+        return self._y[ch.MASS] - c.EMPTY_MASS
+
+    @property
+    def fuel_used(self) -> float:
+        return self._initial_fuel - self.fuel
+
+    @property
+    def lens(self) -> Lens:
+        return self._lens
+
+    def state_vector(self) -> np.ndarray:
+        """Copy of the flat truth state (STATE(14) then the target quaternion), for logging and tests."""
+        return np.array(self._y)
+
+    def chase_truth(self) -> ChaseTruth:
+        return ch.to_truth(self._t, self._y[:14])
+
+    def target_truth(self) -> TargetTruth:
+        q = np.array(self._y[14:18])
+        return TargetTruth(t=self._t, attitude=q, angular_momentum=np.array(self._target_L),
+                           rate_body=target_rate_body(q, self._target_L, self._target_inertia))
+
+    # --- the cycle ------------------------------------------------------------------------------
+    def begin_cycle(self) -> CycleInput:
+        """Flashes at t₀ + k/30, IMU at the 4th, then advance to the command change t₀ + 22/30."""
+        t0 = self._t
+        flashes: list[FlashTruth] = []
+        for k, lamp in enumerate(c.FLASH_SEQUENCE):
+            if k:
+                self._advance_to(t0 + k * c.FLASH_DT)
+            flashes.append(FlashTruth(index=k, lamp=lamp, chase=self.chase_truth(), target=self.target_truth()))
+        imu = imu_sample(flashes[-1].chase, self._imu_cfg, self._rng_imu)
+        lens = self._lens
+        self._advance_to(t0 + c.COMMAND_OFFSET)
+        return CycleInput(cycle=self.cycle, t0=t0, flashes=flashes, imu=imu, lens=lens)
+
+    def end_cycle(self, command: ThrusterCommand) -> None:
+        """Apply ``command`` (durations in s from now, lens) and advance POST_COMMAND_DT.
+
+        Raises ValueError when the durations are not 14 finite non-negative numbers or the lens is unknown.
+        """
+        d = np.asarray(command.durations, dtype=float)
+        if d.shape != (14,) or not np.all(np.isfinite(d)) or np.any(d < 0.0):
+            raise ValueError(f"ThrusterCommand.durations must be 14 finite values >= 0, got {command.durations!r}")
+        if command.lens not in ("long", "short"):
+            raise ValueError(f"ThrusterCommand.lens must be 'long' or 'short', got {command.lens!r}")
+        self._lens = command.lens
+        eps = self._rng_thrust.standard_normal(14) * self._sigma_thrust
+        self._gain = np.maximum(1.0 + eps, 0.0)
+        self._off_time = np.where(d > 0.0, self._t + d, -np.inf)
+        self._next_change = -math.inf  # re-evaluate the thrust at the next sub-step
+        self.cycle += 1
+        self._advance_to(self._t + c.POST_COMMAND_DT)
+
+    def advance(self, dt: float) -> None:
+        """Propagate both bodies by ``dt`` s (ValueError when dt is negative or not finite)."""
+        if not (math.isfinite(dt) and dt >= 0.0):
+            raise ValueError(f"advance: dt must be finite and >= 0, got {dt!r}")
+        self._advance_to(self._t + dt)
+
+    # --- propagation ------------------------------------------------------------------------------
+    def _deriv(self, t: float, y: list[float]) -> list[float]:
+        return (ch.chase_derivative(t, y[:14], self._force, self._torque, self._mdot)
+                + target_derivative(y[14:], self._target_L, self._target_inertia))
+
+    def _update_thrust(self, t: float) -> None:
+        """Force, torque and ṁ of the thrusters still on at t, and the next switch-off time."""
+        on = self._off_time > t + _EPS_T
+        self._any_on = bool(on.any())
+        self._next_change = float(self._off_time[on].min()) if self._any_on else math.inf
+        force, torque, self._mdot = ch.thrust_effects(self._layout, np.where(on, self._gain, 0.0))
+        self._force, self._torque = tuple(force.tolist()), tuple(torque.tolist())
+
+    def _advance_to(self, t_end: float) -> None:
+        if self.outcome is not None:
+            return
+        t_end = min(t_end, self._time_limit)
+        while t_end - self._t > _EPS_T:
+            t = self._t
+            if t >= self._next_change - _EPS_T:
+                self._update_thrust(t)
+            h = min(self._step, t_end - t, self._next_change - t)
+            exhausted = False
+            if self._any_on:
+                fuel = self._y[ch.MASS] - c.EMPTY_MASS
+                if fuel <= 0.0:
+                    self._finish("fuel_exhausted")
+                    return
+                if -self._mdot * h >= fuel:
+                    h = fuel / -self._mdot
+                    exhausted = True
+            y = rk4_step_floats(self._deriv, t, self._y, h)
+            nc = 1.0 / math.sqrt(y[9] * y[9] + y[10] * y[10] + y[11] * y[11] + y[12] * y[12])
+            nt = 1.0 / math.sqrt(y[14] * y[14] + y[15] * y[15] + y[16] * y[16] + y[17] * y[17])
+            y[9:13] = [v * nc for v in y[9:13]]
+            y[14:18] = [v * nt for v in y[14:18]]
+            if exhausted:
+                y[ch.MASS] = c.EMPTY_MASS
+            self._y = y
+            self._t = t + h if t_end - (t + h) > _EPS_T else t_end
+            kind = self._check()
+            if kind is None and exhausted:
+                kind = "fuel_exhausted"
+            if kind is None and self._t >= self._time_limit - _EPS_T:
+                kind = "time_limit"
+            if kind is not None:
+                self._finish(kind)
+                return
+        if self._t >= self._time_limit - _EPS_T:
+            self._finish("time_limit")
+
+    def _metrics(self) -> DockingMetrics:
+        ct, tt = self.chase_truth(), self.target_truth()
+        return docking_metrics(ct.position, ct.velocity, ct.attitude, ct.rate_body, tt.attitude, tt.rate_body,
+                               self._geometry)
+
+    def _check(self) -> str | None:
+        """docked (tips within the radius) before crashed (bodies touch); None while the run goes on."""
+        y = self._y
+        rng = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
+        if rng > self._clear_range:  # neither tip reach nor bounding spheres: nothing can happen
+            return None
+        return detect(y[0:3], y[9:13], y[14:18], self._geometry, self._docking_radius)
+
+    def _finish(self, kind: str) -> None:
+        m = self._metrics()
+        self.outcome = Outcome(kind=kind, t=self._t, closing_speed_mps=m.closing_speed_mps,  # type: ignore[arg-type]
+                               lateral_miss_m=m.lateral_miss_m, misalignment_deg=m.misalignment_deg,
+                               fuel_used_kg=self.fuel_used, tip_distance_m=m.tip_distance_m)

@@ -1,0 +1,69 @@
+"""Foxglove visuals of the truth: transforms and markers (pure construction of ROS messages, no state)."""
+from __future__ import annotations
+
+import numpy as np
+from avrd_common import geometry as geo
+from avrd_common.msg_convert import header, quat, stamp
+from geometry_msgs.msg import Point, Pose, Quaternion, TransformStamped, Vector3
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+Z_TO_X = Quaternion(x=0.0, y=float(np.sin(np.pi / 4)), z=0.0, w=float(np.cos(np.pi / 4)))  # marker cylinders lie along z
+
+
+def transform(t: float, parent: str, child: str, position, attitude) -> TransformStamped:
+    msg = TransformStamped()
+    msg.header = header(t, parent)
+    msg.child_frame_id = child
+    msg.transform.translation = Vector3(x=float(position[0]), y=float(position[1]), z=float(position[2]))
+    msg.transform.rotation = quat(attitude)
+    return msg
+
+
+def _marker(ns: str, mid: int, frame: str, kind: int, color, scale, pose: Pose | None = None) -> Marker:
+    m = Marker()
+    m.header.frame_id = frame
+    m.ns, m.id, m.type, m.action = ns, mid, kind, Marker.ADD
+    m.pose = pose or Pose(orientation=Quaternion(w=1.0))
+    m.scale = Vector3(x=float(scale[0]), y=float(scale[1]), z=float(scale[2]))
+    m.color = ColorRGBA(r=float(color[0]), g=float(color[1]), b=float(color[2]), a=float(color[3]))
+    m.frame_locked = True
+    return m
+
+
+def scene_markers(g: geo.Geometry, t: float = 0.0) -> MarkerArray:
+    """Target cylinder, docking fixtures, lamps, chase cube, camera and the 60 m depth-cue cube of Figs IV-1..5."""
+    s = stamp(t)
+    ms: list[Marker] = []
+    body = _marker("target", 0, "target", Marker.CYLINDER, (0.75, 0.75, 0.8, 0.9),
+                   (2 * g.target_radius, 2 * g.target_radius, 2 * g.target_half_length),
+                   Pose(orientation=Z_TO_X))
+    ms.append(body)
+    probe_len = float(g.target_docking_tip[0] - g.target_half_length)
+    probe = Pose(orientation=Z_TO_X)
+    probe.position = Point(x=g.target_half_length + probe_len / 2, y=0.0, z=0.0)
+    ms.append(_marker("target", 1, "target", Marker.CYLINDER, (0.9, 0.6, 0.1, 1.0), (0.15, 0.15, probe_len), probe))
+    lamps = _marker("target", 2, "target", Marker.SPHERE_LIST, (1.0, 1.0, 0.2, 1.0), (0.2, 0.2, 0.2))
+    lamps.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in g.lamps]
+    ms.append(lamps)
+    ms.append(_marker("chase", 0, "chase", Marker.CUBE, (0.3, 0.5, 0.9, 0.9), 2 * g.chase_half_size))
+    tip = Pose(orientation=Z_TO_X)
+    tip.position = Point(x=float(g.chase_docking_tip[0] + g.chase_half_size[0]) / 2, y=0.0, z=0.0)
+    ms.append(_marker("chase", 1, "chase", Marker.CYLINDER, (0.9, 0.6, 0.1, 1.0),
+                      (0.12, 0.12, float(g.chase_docking_tip[0] - g.chase_half_size[0])), tip))
+    ms.append(_marker("chase", 2, "camera", Marker.ARROW, (0.2, 1.0, 0.2, 1.0), (1.0, 0.08, 0.08)))
+    cube = _marker("scene", 0, "primary", Marker.LINE_LIST, (0.6, 0.6, 0.6, 0.6), (0.1, 0.0, 0.0))
+    c = np.array([[x, y, z] for x in (-30, 30) for y in (-30, 30) for z in (-30, 30)], dtype=float)
+    edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if np.count_nonzero(c[i] != c[j]) == 1]
+    cube.points = [Point(x=c[k][0], y=c[k][1], z=c[k][2]) for e in edges for k in e]
+    ms.append(cube)
+    for m in ms:
+        m.header.stamp = s
+    return MarkerArray(markers=ms)
+
+
+def path_marker(t: float, points: list[np.ndarray]) -> Marker:
+    m = _marker("path", 0, "primary", Marker.LINE_STRIP, (0.3, 0.8, 1.0, 1.0), (0.15, 0.0, 0.0))
+    m.header.stamp = stamp(t)
+    m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in points]
+    return m

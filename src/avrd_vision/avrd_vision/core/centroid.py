@@ -1,0 +1,129 @@
+"""Lamp centroid from one frame, and motion compensation with the repeated centre flash (FLASH 410, DOCK 400).
+
+Centroiding (the seed gives none; OpenCV does the work):
+
+1. Background difference: a morphological top-hat (frame minus its grey opening with a
+   ``background_kernel_px`` square) removes black sky, the sunlit silhouette and its slow texture but
+   keeps spots smaller than the kernel.
+2. Threshold at ``max(threshold_dn, m + threshold_sigma · σ̂)``, m and σ̂ the median and robust (MAD)
+   noise of the difference image sampled on a sparse grid (noise over the whole frame raises it).
+3. ``cv2.connectedComponentsWithStats`` (8-connected); components smaller than ``min_blob_area_px`` are
+   noise. None left → "no blob", more than one → "several blobs" (one lamp flashes per frame, so the
+   flash order identifies the lamp: FLASH_SEQUENCE).
+4. Saturation rule (choice): more than ``max_saturated_px`` pixels at 255 in the blob → "saturated". A few
+   clipped pixels at the core of a symmetric spot leave the centroid unbiased; a large flat top does not.
+5. Sub-pixel centroid: intensity-weighted mean over the blob's bounding box grown by one pixel, weights
+   = frame minus the local background (median of a ring two pixels outside the box), clipped at zero.
+
+Frames that cannot hold a lamp image: zero-size, non-2-D or non-finite → "empty image"; more than half
+of the pixels at ≥ 250 → "all white" (sun in the field of view, blooming).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+from avrd_common.constants import FLASH_SEQUENCE
+from avrd_common.types import LampCentroid
+
+from ..config import VisionConfig
+from .camera import Camera
+
+_KERNELS: dict[int, np.ndarray] = {}
+
+
+def _kernel(size: int) -> np.ndarray:
+    if size not in _KERNELS:
+        _KERNELS[size] = cv2.getStructuringElement(cv2.MORPH_RECT, (size, size))
+    return _KERNELS[size]
+
+
+def _as_uint8(image: object) -> np.ndarray | None:
+    """The frame as a 2-D uint8 array, or None when it cannot be a frame."""
+    if image is None:
+        return None
+    arr = np.asarray(image)
+    if arr.ndim != 2 or arr.size == 0 or arr.shape[0] < 3 or arr.shape[1] < 3:
+        return None
+    if arr.dtype == np.uint8:
+        return arr
+    if not np.issubdtype(arr.dtype, np.number) or not np.all(np.isfinite(arr)):
+        return None
+    return np.clip(np.rint(arr), 0, 255).astype(np.uint8)
+
+
+def find_centroid(image: np.ndarray | None, lamp: int, camera: Camera, config: VisionConfig) -> LampCentroid:
+    """Find the single lamp spot in ``image`` and return its sub-pixel centroid (never raises)."""
+    img = _as_uint8(image)
+    if img is None:
+        return LampCentroid(lamp, False, reason="empty image")
+    if np.count_nonzero(img >= 250) > 0.5 * img.size:
+        return LampCentroid(lamp, False, reason="all white")
+
+    k = config.background_kernel_px
+    diff = cv2.morphologyEx(img, cv2.MORPH_TOPHAT, _kernel(k))
+    step = max(min(img.shape) // 32, 1)
+    sample = diff[::step, ::step].astype(np.float32)
+    med = float(np.median(sample))
+    sigma = 1.4826 * float(np.median(np.abs(sample - med)))
+    thr = max(config.threshold_dn, med + config.threshold_sigma * sigma)
+    _, binary = cv2.threshold(diff, min(thr, 254.0), 255, cv2.THRESH_BINARY)
+    points = cv2.findNonZero(binary)
+    if points is None:
+        return LampCentroid(lamp, False, reason="no blob")
+    # label only the bounding box of all candidate pixels: same components, far cheaper than the frame
+    rx, ry, rw, rh = cv2.boundingRect(points)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(binary[ry : ry + rh, rx : rx + rw], connectivity=8)
+    blobs = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= config.min_blob_area_px]
+    if not blobs:
+        return LampCentroid(lamp, False, reason="no blob")
+    if len(blobs) > 1:
+        return LampCentroid(lamp, False, reason="several blobs")
+    i = blobs[0]
+    lx, ly = int(stats[i, cv2.CC_STAT_LEFT]), int(stats[i, cv2.CC_STAT_TOP])
+    bw, bh = int(stats[i, cv2.CC_STAT_WIDTH]), int(stats[i, cv2.CC_STAT_HEIGHT])
+    x0, y0 = rx + lx, ry + ly
+    h, w = img.shape
+    in_blob = labels[ly : ly + bh, lx : lx + bw] == i
+    n_sat = int(np.count_nonzero(in_blob & (img[y0 : y0 + bh, x0 : x0 + bw] == 255)))
+    if n_sat > config.max_saturated_px:
+        return LampCentroid(lamp, False, reason="saturated")
+
+    # local background from a ring two pixels outside the box, weights inside the box grown by one
+    ring_lo_x, ring_hi_x = max(x0 - 2, 0), min(x0 + bw + 2, w)
+    ring_lo_y, ring_hi_y = max(y0 - 2, 0), min(y0 + bh + 2, h)
+    outer = img[ring_lo_y:ring_hi_y, ring_lo_x:ring_hi_x]
+    inner_mask = np.zeros(outer.shape, dtype=bool)
+    inner_mask[max(y0 - 1, 0) - ring_lo_y : min(y0 + bh + 1, h) - ring_lo_y,
+               max(x0 - 1, 0) - ring_lo_x : min(x0 + bw + 1, w) - ring_lo_x] = True
+    ring = outer[~inner_mask]
+    local_bg = float(np.median(ring)) if ring.size else float(np.median(img))
+    ys, xs = max(y0 - 1, 0), max(x0 - 1, 0)
+    box = img[ys : min(y0 + bh + 1, h), xs : min(x0 + bw + 1, w)].astype(float) - local_bg
+    weights = np.maximum(box, 0.0)
+    total = float(weights.sum())
+    if not total > 0.0:
+        return LampCentroid(lamp, False, reason="no blob")
+    col = xs + float(weights.sum(axis=0) @ np.arange(weights.shape[1])) / total
+    row = ys + float(weights.sum(axis=1) @ np.arange(weights.shape[0])) / total
+    u, v = camera.pixel_to_uv(col, row)
+    return LampCentroid(lamp, True, u=float(u), v=float(v), col=col, row=row, intensity=total)
+
+
+def compensate_motion(centroids: Sequence[LampCentroid], enabled: bool = True) -> np.ndarray:
+    """Lamp image coordinates (3, 2) [u, v] of lamps 1, 2, 3 referred to the 4th-flash epoch (DOCK 400).
+
+    Flashes come 1/30 s apart in FLASH_SEQUENCE order (2, 1, 3, 2). The drift of the twice-imaged centre
+    lamp between t0 and t0 + 0.1 s is interpolated linearly and lamp k imaged at flash i is shifted by
+    drift·(3 − i)/3 (2/3 for lamp 1, 1/3 for lamp 3); lamp 2 is taken from the 4th flash. The caller
+    ensures all four centroids are valid. Pixel positions are not changed (only u, v are returned).
+    """
+    if len(centroids) != len(FLASH_SEQUENCE):
+        raise ValueError(f"expected {len(FLASH_SEQUENCE)} centroids, got {len(centroids)}")
+    drift = np.array([centroids[3].u - centroids[0].u, centroids[3].v - centroids[0].v]) if enabled else np.zeros(2)
+    uv = np.full((3, 2), np.nan)
+    for i in (1, 2, 3):
+        c = centroids[i]
+        uv[c.lamp - 1] = [c.u, c.v] + drift * (3 - i) / 3.0
+    return uv

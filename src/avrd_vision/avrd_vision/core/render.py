@@ -1,0 +1,121 @@
+"""Synthetic 8-bit video frame for one lamp flash (the camera side of FLASH, 410; digest §8).
+
+The seed simulates the camera only as a field-of-view test (FLASH returns U, V, VALID); a physical TV
+camera was used in Phase 2. Here one frame per flash is rendered so the centroiding is exercised:
+
+* black sky at ``background_dn``; optionally (``clutter``) the sunlit target silhouette, the convex hull
+  of the two projected end circles of the LDEF cylinder, filled with ``clutter_level_dn`` plus a smooth
+  texture (fixed in the image, generated once per camera: a simplification, it does not move with the
+  target surface);
+* the lamp, when :func:`lamp_visibility` says it is seen, as a Gaussian PSF integrated over each pixel,
+  peak brightness ``lamp_peak_dn_at_1m / range²`` with the floor ``lamp_min_peak_dn``;
+* read noise and shot noise, then rounding and saturation to 0…255.
+
+For speed only a (2·half_window+1)² window around the predicted spot gets the PSF and noise; the rest
+of the frame is the noiseless background (and silhouette). Noise comes from the caller's Generator.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from avrd_common.geometry import Geometry
+from avrd_common.types import FlashTruth
+from scipy.special import ndtr
+
+from ..config import VisionConfig
+from .camera import Camera, lamps_in_camera, project
+from .visibility import MIN_DEPTH_M, lamp_visibility
+
+
+@dataclass
+class RenderInfo:
+    """What the renderer knows about a frame (truth, for diagnostics and tests; never used to measure)."""
+
+    lamp: int
+    visible: bool
+    reason: str
+    col: float  # predicted (true) sub-pixel position of the lamp
+    row: float
+    peak_dn: float
+
+
+def make_texture(camera: Camera, config: VisionConfig, rng: np.random.Generator) -> np.ndarray:
+    """Silhouette image (uint8): ``background + clutter_level`` plus a smooth random texture, full frame."""
+    coarse = rng.standard_normal((max(camera.height_px // 16, 2), max(camera.width_px // 16, 2)))
+    smooth = cv2.resize(coarse, (camera.width_px, camera.height_px), interpolation=cv2.INTER_CUBIC)
+    smooth /= max(float(np.abs(smooth).max()), 1e-12)
+    img = config.background_dn + config.clutter_level_dn + config.clutter_texture_dn * smooth
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def silhouette_polygon(
+    flash: FlashTruth, geometry: Geometry, camera: Camera, n_points: int = 24
+) -> np.ndarray | None:
+    """Pixel polygon (m, 2) of the projected target cylinder, or None if part of it is behind the camera."""
+    ang = np.linspace(0.0, 2.0 * np.pi, n_points, endpoint=False)
+    ring = np.stack([np.zeros_like(ang), geometry.target_radius * np.cos(ang), geometry.target_radius * np.sin(ang)], 1)
+    pts = np.concatenate([ring + [geometry.target_half_length, 0, 0], ring - [geometry.target_half_length, 0, 0]])
+    r = lamps_in_camera(pts, flash.chase.position, flash.chase.attitude, flash.target.attitude, geometry.camera_offset)
+    if np.any(r[:, 0] <= MIN_DEPTH_M):
+        return None
+    u, v = project(r, camera.focal_m)
+    col, row = camera.uv_to_pixel(u, v)
+    big = 4.0 * (camera.width_px + camera.height_px)  # keep cv2's int32 maths safe
+    return np.stack([np.clip(col, -big, big), np.clip(row, -big, big)], axis=1)
+
+
+def render_flash(
+    flash: FlashTruth,
+    config: VisionConfig,
+    camera: Camera,
+    geometry: Geometry,
+    rng: np.random.Generator,
+    texture: np.ndarray | None = None,
+) -> tuple[np.ndarray, RenderInfo]:
+    """Render the frame of one flash: (H, W) uint8 image and the truth of what was drawn."""
+    h, w = camera.height_px, camera.width_px
+    bg = float(np.clip(np.rint(config.background_dn), 0, 255))
+    image = np.full((h, w), bg, dtype=np.uint8)
+    if texture is not None:
+        poly = silhouette_polygon(flash, geometry, camera)
+        if poly is not None:
+            hull = cv2.convexHull(np.rint(poly * 16).astype(np.int32))
+            mask = np.zeros((h, w), dtype=np.uint8)
+            cv2.fillConvexPoly(mask, hull, 255, lineType=cv2.LINE_8, shift=4)
+            cv2.copyTo(texture, mask, image)
+
+    visible, col, row, reasons, r_cam = lamp_visibility(
+        [flash.lamp],
+        flash.chase.position,
+        flash.chase.attitude,
+        flash.target.attitude,
+        geometry,
+        camera,
+        config.fov_margin_px,
+    )
+    info = RenderInfo(flash.lamp, bool(visible[0]), reasons[0], float(col[0]), float(row[0]), 0.0)
+    if not info.visible:
+        return image, info
+
+    rng_m = float(np.linalg.norm(r_cam[0]))
+    peak = max(config.lamp_peak_dn_at_1m / max(rng_m, 1e-3) ** 2, config.lamp_min_peak_dn)
+    info.peak_dn = peak
+
+    hw = config.render_half_window_px
+    c0, r0 = int(np.rint(info.col)), int(np.rint(info.row))
+    cs, ce = max(c0 - hw, 0), min(c0 + hw + 1, w)
+    rs, re = max(r0 - hw, 0), min(r0 + hw + 1, h)
+    s = config.psf_sigma_px
+    xc = np.arange(cs, ce + 1) - 0.5
+    yc = np.arange(rs, re + 1) - 0.5
+    gx = np.diff(ndtr((xc - info.col) / s))
+    gy = np.diff(ndtr((yc - info.row) / s))
+    signal = (peak * 2.0 * np.pi * s * s) * np.outer(gy, gx)
+    window = image[rs:re, cs:ce].astype(float)
+    excess = np.maximum(window - bg, 0.0) + signal
+    sigma = np.sqrt(config.read_noise_dn**2 + config.shot_noise_gain * excess)
+    window = window + signal + sigma * rng.standard_normal(window.shape)
+    image[rs:re, cs:ce] = np.clip(np.rint(window), 0, 255).astype(np.uint8)
+    return image, info

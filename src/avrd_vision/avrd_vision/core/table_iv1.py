@@ -1,0 +1,172 @@
+"""Table IV-1 (Measurement Errors) by Monte Carlo through the whole vision stage (digest §5).
+
+For each range and trial (choices, the report does not say how its table was made):
+
+* a random target attitude (uniform on SO(3)), target at the primary origin;
+* the chase on a random direction, uniform in solid angle inside the aid's visible cone
+  (``aid_half_angle_deg`` about the aid normal, measured from the aid centre), at ``range`` metres from the
+  target centre (the r of eq [30]-[33]);
+* the chase boresight (camera at h_c) pointing at the aid centre, with a random roll about the boresight
+  and a small random pointing error (1σ ``pointing_sigma_frac`` of the half field of view per axis);
+* the lens by the 15 m rule (long beyond LENS_SWITCH_RANGE), a perfect IMU, both bodies still during
+  the 0.1 s of flashes (so the motion compensation sees no drift);
+* a fresh :class:`VisionPipeline` per trial, given as prior attitude the truth rotated by a random
+  error of ``prior_sigma_deg`` per axis: this stands for the attitude filter's estimate, which in closed
+  loop resolves the 3-point pose ambiguity (core.interpret). With ``prior_sigma_deg=None`` there is no
+  prior and the most-frontal rule chooses, as for a first measurement: with the project's lamp layout it
+  picks the mirror solution in roughly 10 % of the random views, and those gross errors (tens of degrees)
+  then dominate the attitude and position RMS. "gross_fraction" (an extra key) counts valid trials with
+  an attitude error above 10°.
+
+Errors: position error in chase axes, A_c (x̂ − x): "x_sigma_m" is the RMS along chase x, "yz_sigma_m" the
+RMS over chase y and z; attitude error the rotation vector of q_true* ⊙ q_meas, "attitude_sigma_deg" its
+RMS per axis. RMS, not std, so biases count. Only valid measurements enter the statistics.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+from avrd_common.constants import FLASH_DT, FLASH_SEQUENCE, LENS_SWITCH_RANGE
+from avrd_common.geometry import Geometry
+from avrd_common.quaternion import conj, dcm, qmul
+from avrd_common.types import ChaseTruth, CycleInput, FlashTruth, ImuSample, Lens, TargetTruth
+from scipy.spatial.transform import Rotation
+
+from ..config import VisionConfig
+from .pipeline import VisionPipeline
+
+PAPER = {  # range: (x, y/z, attitude) 1σ, Table IV-1
+    10: (0.141, 0.100, 0.362),
+    25: (0.318, 0.0964, 0.628),
+    50: (1.76, 0.303, 0.941),
+    100: (9.80, 0.970, 1.85),
+    286: (117.0, 6.32, 9.33),
+}
+
+
+def static_cycle(
+    chase_position: np.ndarray,
+    chase_attitude: np.ndarray,
+    target_attitude: np.ndarray,
+    lens: Lens,
+    t0: float = 0.0,
+    cycle: int = 0,
+) -> CycleInput:
+    """A CycleInput with both bodies still during the four flashes (tests and Table IV-1)."""
+    flashes = []
+    for i, lamp in enumerate(FLASH_SEQUENCE):
+        t = t0 + i * FLASH_DT
+        chase = ChaseTruth(t, np.array(chase_position, float), np.zeros(3), np.array(chase_attitude, float),
+                           np.zeros(3), 1900.0)
+        target = TargetTruth(t, np.array(target_attitude, float), np.zeros(3), np.zeros(3))
+        flashes.append(FlashTruth(i, lamp, chase, target))
+    imu = ImuSample(t0 + 3 * FLASH_DT, np.array(chase_attitude, float), np.zeros(3))
+    return CycleInput(cycle, t0, flashes, imu, lens)
+
+
+def pointing_attitude(direction: np.ndarray, roll_rad: float) -> np.ndarray:
+    """Chase quaternion with body x along ``direction`` (primary) and the given roll about it."""
+    d = np.asarray(direction, float) / np.linalg.norm(direction)
+    ref = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    y = np.cross(ref, d)
+    y /= np.linalg.norm(y)
+    body_to_primary = np.column_stack([d, y, np.cross(d, y)])
+    return (Rotation.from_matrix(body_to_primary) * Rotation.from_rotvec([roll_rad, 0.0, 0.0])).as_quat()
+
+
+def _random_in_cone(axis: np.ndarray, half_angle_rad: float, rng: np.random.Generator) -> np.ndarray:
+    """Unit vector uniform in solid angle within ``half_angle_rad`` of ``axis``."""
+    cos_t = rng.uniform(np.cos(half_angle_rad), 1.0)
+    phi = rng.uniform(0.0, 2.0 * np.pi)
+    sin_t = np.sqrt(1.0 - cos_t * cos_t)
+    a = axis / np.linalg.norm(axis)
+    p = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
+    p /= np.linalg.norm(p)
+    q = np.cross(a, p)
+    return cos_t * a + sin_t * (np.cos(phi) * p + np.sin(phi) * q)
+
+
+def place_chase(
+    range_m: float, geometry: Geometry, camera_half_fov_rad: float, pointing_sigma_frac: float,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(chase position, chase attitude, target attitude) for one trial (module docstring)."""
+    q_t = Rotation.random(random_state=rng).as_quat()
+    a_t = dcm(q_t)
+    aid_t = geometry.lamps.mean(axis=0)
+    w_t = _random_in_cone(geometry.aid_normal, np.radians(geometry.aid_half_angle_deg), rng)
+    # |aid + s w| = range  →  s² + 2 s (aid·w) + |aid|² − range² = 0
+    b = aid_t @ w_t
+    s = -b + np.sqrt(max(b * b - (aid_t @ aid_t - range_m**2), 0.0))
+    x = a_t.T @ (aid_t + s * w_t)
+    aid_p = a_t.T @ aid_t
+    roll = rng.uniform(-np.pi, np.pi)
+    q_c = pointing_attitude(aid_p - x, roll)
+    for _ in range(3):  # point the camera (offset h_c from the chase centre), not the centre, at the aid
+        cam = x + dcm(q_c).T @ geometry.camera_offset
+        q_c = pointing_attitude(aid_p - cam, roll)
+    err = rng.normal(0.0, pointing_sigma_frac * camera_half_fov_rad, size=2)
+    q_c = (Rotation.from_quat(q_c) * Rotation.from_rotvec([0.0, err[0], err[1]])).as_quat()
+    return x, q_c, q_t
+
+
+def measure_errors(
+    camera: str = "broadcast",
+    trials: int = 200,
+    seed: int = 0,
+    ranges: Sequence[float] = (10, 25, 50, 100, 286),
+    *,
+    config: VisionConfig | None = None,
+    geometry: Geometry | None = None,
+    pointing_sigma_frac: float = 0.15,
+    prior_sigma_deg: float | None = 5.0,
+) -> list[dict]:
+    """Table IV-1 rows for one camera profile (module docstring for the procedure and the statistics)."""
+    if camera not in ("broadcast", "line128"):
+        raise ValueError(f"unknown camera profile {camera!r}")
+    if trials < 1:
+        raise ValueError("trials must be ≥ 1")
+    cfg = replace(config or VisionConfig(), camera=camera)  # type: ignore[arg-type]
+    geo = geometry or Geometry()
+    rows = []
+    for k, range_m in enumerate(ranges):
+        lens: Lens = "long" if range_m > LENS_SWITCH_RANGE else "short"
+        geo_rng = np.random.default_rng(np.random.SeedSequence([seed, k, 1]))
+        ex, eyz, eatt = [], [], []
+        n_valid = n_gross = 0
+        for trial in range(trials):
+            pipe = VisionPipeline(cfg, geo, seed=int(np.random.SeedSequence([seed, k, 2, trial]).generate_state(1)[0]))
+            half_fov = np.radians(min(pipe.camera(lens).half_fov_h_deg, pipe.camera(lens).half_fov_v_deg))
+            x, q_c, q_t = place_chase(float(range_m), geo, half_fov, pointing_sigma_frac, geo_rng)
+            cycle = static_cycle(x, q_c, q_t, lens, cycle=trial)
+            if prior_sigma_deg is not None:
+                wobble = Rotation.from_rotvec(np.radians(prior_sigma_deg) * geo_rng.standard_normal(3))
+                pipe.set_attitude_prior(cycle.imu.t, (Rotation.from_quat(q_t) * wobble).as_quat())
+            meas, _ = pipe.process(cycle)
+            if not meas.valid:
+                continue
+            n_valid += 1
+            e_body = dcm(q_c) @ (meas.chase_position - x)
+            ex.append(e_body[0])
+            eyz.extend(e_body[1:])
+            err = np.degrees(Rotation.from_quat(qmul(conj(q_t), meas.target_attitude)).as_rotvec())
+            eatt.extend(err)
+            n_gross += bool(np.linalg.norm(err) > 10.0)
+        paper = PAPER.get(int(round(range_m)), (float("nan"),) * 3)
+        rms = (lambda a: float(np.sqrt(np.mean(np.square(a)))) if len(a) else float("nan"))
+        rows.append(
+            {
+                "range_m": float(range_m),
+                "x_sigma_m": rms(ex),
+                "yz_sigma_m": rms(eyz),
+                "attitude_sigma_deg": rms(eatt),
+                "valid_fraction": n_valid / trials,
+                "paper_x_sigma_m": paper[0],
+                "paper_yz_sigma_m": paper[1],
+                "paper_attitude_sigma_deg": paper[2],
+                "gross_fraction": n_gross / n_valid if n_valid else float("nan"),
+            }
+        )
+    return rows

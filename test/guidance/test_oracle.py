@@ -1,0 +1,94 @@
+"""Oracle guidance closes the loop: docks from 50 m and 300 m, static and tumbling, without touching the body."""
+import numpy as np
+import pytest
+from avrd_common.geometry import Geometry, thruster_layout
+from avrd_common.types import ChaseTruth, TargetTruth
+from avrd_guidance.config import GuidanceConfig
+from avrd_guidance.core.oracle import OracleGuidance
+from guidance_harness import pointing_attitude, run
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
+
+LAYOUT, GEOM = thruster_layout(), Geometry()
+FACING = qt.from_ypr_deg(180.0, 0.0, 0.0)  # docking face (+x target) toward a chase on primary −x
+
+
+def _oracle() -> OracleGuidance:
+    return OracleGuidance(GuidanceConfig(), LAYOUT, GEOM)
+
+
+def _check_docked(res, t_limit):
+    assert res.docked and not res.crashed, res
+    assert res.durations_ok
+    assert res.t < t_limit
+    assert res.contact_speed < 0.12
+    assert res.misalignment_deg < 10.0
+    assert res.min_clearance > 0.0
+
+
+@pytest.mark.parametrize(
+    ("start", "rate_deg_h", "t_limit"),
+    [((-50.0, 0.0, 0.0), 0.0, 150.0), ((-50.0, 0.0, 0.0), 1000.0, 150.0),
+     ((-300.0, 0.0, 0.0), 0.0, 280.0), ((-300.0, 0.0, 0.0), 1000.0, 280.0), ((-300.0, 0.0, 0.0), 100.0, 300.0)],
+)
+def test_docks_with_static_and_pitch_tumbling_target(start, rate_deg_h, t_limit):
+    res = run(_oracle().step, LAYOUT, GEOM, np.array(start), FACING, (0.0, rate_deg_h, 0.0), t_max=t_limit)
+    _check_docked(res, t_limit)
+    assert res.fuel < 20.0
+
+
+def test_goes_around_when_starting_behind_the_target():
+    """Docking face pointing away: MODGOL's circular detour, then the axial approach, and no collision."""
+    res = run(_oracle().step, LAYOUT, GEOM, np.array([-50.0, 0.0, 0.0]), qt.IDENTITY, t_max=280.0)
+    _check_docked(res, 280.0)
+    assert "detour" in res.modes
+
+
+def test_off_axis_start_with_fast_tumble():
+    res = run(_oracle().step, LAYOUT, GEOM, np.array([-50.0, 20.0, 0.0]), qt.from_ypr_deg(150.0, 0.0, 0.0),
+              (0.0, 1000.0, 0.0), t_max=280.0)
+    _check_docked(res, 280.0)
+
+
+def _truth(pos, vel=(0.0, 0.0, 0.0), q_t=FACING, w_t=(0.0, 0.0, 0.0)):
+    pos = np.asarray(pos, dtype=float)
+    chase = ChaseTruth(0.0, pos, np.asarray(vel, dtype=float), pointing_attitude(pos), np.zeros(3), 2000.0)
+    w_t = np.asarray(w_t, dtype=float)
+    target = TargetTruth(0.0, q_t, qt.dcm(q_t).T @ (np.asarray(c.TARGET_INERTIA_DIAG) * w_t), w_t)
+    return chase, target
+
+
+def test_on_axis_at_rest_fires_forward_only_and_picks_the_lens():
+    far = _oracle().step(0, 0.7, *_truth([-30.0, 0.0, 0.0]))
+    assert far.lens == "long" and far.hold_reason == ""
+    assert far.durations[0] > 0.0 and np.count_nonzero(far.durations) == 1  # thruster 1: +x body
+    assert far.durations.max() <= c.CYCLE_DT
+    near = _oracle().step(0, 0.7, *_truth([-12.0, 0.0, 0.0]))
+    assert near.lens == "short"
+
+
+def test_closing_too_fast_brakes_with_the_aft_facing_thruster():
+    cmd = _oracle().step(0, 0.7, *_truth([-10.0, 0.0, 0.0], vel=(1.0, 0.0, 0.0)))
+    assert cmd.durations[13] > 0.0 and cmd.durations[0] == 0.0  # thruster 14: −x body
+
+
+def test_non_finite_truth_holds():
+    chase, target = _truth([-30.0, 0.0, 0.0])
+    chase.position = np.array([np.nan, 0.0, 0.0])
+    cmd = _oracle().step(3, 1.0, chase, target)
+    assert cmd.hold_reason and not cmd.durations.any() and cmd.cycle == 3
+
+
+def test_docks_when_fed_the_4th_flash_truth_like_the_node():
+    """The node hands over the truth at the measurement epoch, 0.6333 s before the command time."""
+    oracle, epoch = _oracle(), {}
+
+    def step(cycle, t_cmd, chase, target):
+        ch, tg = epoch.get("truth", (chase, target))
+        assert ch.t <= t_cmd
+        return oracle.step(cycle, t_cmd, ch, tg)
+
+    res = run(step, LAYOUT, GEOM, np.array([-50.0, 10.0, 0.0]), FACING, (0.0, 1000.0, 0.0), t_max=200.0,
+              on_epoch=lambda ch, tg: epoch.__setitem__("truth", (ch, tg)))
+    _check_docked(res, 200.0)

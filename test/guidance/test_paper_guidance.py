@@ -1,0 +1,120 @@
+"""PaperGuidance: bad input holds, invalid measurements still answer, phase2 keeps the last attitude, closed loop."""
+import numpy as np
+import pytest
+from avrd_common.geometry import Geometry, thruster_layout
+from avrd_common.types import AttitudeEstimate, ImuSample, NavMeasurement, PositionEstimate
+from avrd_guidance.config import GuidanceConfig
+from avrd_guidance.core.guidance import PaperGuidance
+from guidance_harness import PerfectEstimates, run
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
+
+GEOM = Geometry()
+FACING = qt.from_ypr_deg(180.0, 0.0, 0.0)
+
+
+def _inputs(pos=(-30.0, 0.0, 0.0), vel=(0.0, 0.0, 0.0), q_t=FACING, valid=True):
+    state = np.concatenate([pos, vel]).astype(float)
+    p = PositionEstimate(0, 0.1, state, np.diag([1.0, 0.1, 0.1, 0.01, 0.01, 0.01]))
+    a = AttitudeEstimate(0, 0.1, np.concatenate([q_t, np.zeros(3)]), np.eye(7) * 1e-4)
+    imu = ImuSample(0.1, qt.IDENTITY.copy(), np.zeros(3))
+    m = NavMeasurement(0, 0.1, valid, target_attitude=np.asarray(q_t, dtype=float).copy(), imu=imu)
+    return p, a, m
+
+
+def _guidance(profile="phase3"):
+    return PaperGuidance(GuidanceConfig(), profile, thruster_layout(), GEOM)
+
+
+def test_answers_with_status_and_lens():
+    cmd, status = _guidance().step(0, 0.7333, *_inputs())
+    assert cmd.hold_reason == "" and cmd.lens == "long" and cmd.durations.shape == (14,)
+    assert cmd.durations[0] > 0.0  # closing on the axis: thruster 1 (+x)
+    for key in ("mode", "goal", "standoff_m", "sigma_margin_m", "misalign_allowance_m", "errors_deg"):
+        assert key in status
+    assert status["anticipation_s"] == pytest.approx(0.2 * 30.0, rel=0.01)
+    near, _ = _guidance().step(0, 0.7333, *_inputs(pos=(-12.0, 0.0, 0.0)))
+    assert near.lens == "short"
+
+
+DAMAGES = ["nan_state", "nan_cov", "non_pd_cov", "asym_cov", "no_att", "bad_att_cov", "no_imu"]
+
+
+@pytest.mark.parametrize("damage", DAMAGES)
+def test_bad_input_holds(damage):
+    p, a, m = _inputs()
+    if damage == "nan_state":
+        p.state[2] = np.nan
+    elif damage == "nan_cov":
+        p.cov[0, 0] = np.nan
+    elif damage == "non_pd_cov":
+        p.cov[1, 1] = -1.0
+    elif damage == "asym_cov":
+        p.cov[0, 1] = 0.5
+    elif damage == "no_att":
+        a = None
+    elif damage == "bad_att_cov":
+        a.cov = np.zeros((7, 7))
+    elif damage == "no_imu":
+        m.imu = None
+    cmd, status = _guidance().step(0, 0.7333, p, a, m)
+    assert cmd.hold_reason and status["hold_reason"] == cmd.hold_reason and status["mode"] == "hold"
+    assert not cmd.durations.any()
+
+
+def test_invalid_measurement_still_answers_phase3():
+    p, a, m = _inputs(valid=False)
+    m.target_attitude[:] = np.nan
+    cmd, status = _guidance().step(0, 0.7333, p, a, m)
+    assert cmd.hold_reason == "" and cmd.durations.any() and status["measurement_valid"] is False
+
+
+def test_phase2_keeps_the_last_valid_attitude():
+    q_off = qt.from_ypr_deg(150.0, 0.0, 0.0)  # axis 30° off: the goal moves sideways
+    g = _guidance("phase2")
+    p, _, m = _inputs(q_t=q_off)
+    cmd1, s1 = g.step(0, 0.7333, p, None, m)
+    p2, _, m2 = _inputs(valid=False)
+    m2.target_attitude = np.full(4, np.nan)
+    cmd2, s2 = g.step(1, 0.7333, p2, None, m2)
+    assert cmd2.hold_reason == "" and s2["anticipation_s"] == 0.0
+    assert np.allclose(s1["setgol_goal"], s2["setgol_goal"])
+    assert not np.allclose(s2["setgol_goal"][1:], 0.0)  # the kept attitude is q_off, not the invalid one
+    never = _guidance("phase2")
+    _, _, m4 = _inputs(valid=False)
+    m4.target_attitude = np.full(4, np.nan)
+    cmd4, _ = never.step(0, 0.7333, p2, None, m4)
+    assert cmd4.hold_reason and not cmd4.durations.any()
+
+
+def test_guidance_books_its_fuel():
+    g = _guidance()
+    m0 = g.mass
+    cmd, _ = g.step(0, 0.7333, *_inputs())
+    assert m0 - g.mass == pytest.approx(c.FUEL_PER_IMPULSE * float(thruster_layout().forces @ cmd.durations))
+
+
+def test_profile_is_checked():
+    with pytest.raises(ValueError):
+        PaperGuidance(GuidanceConfig(), "phase4", thruster_layout(), GEOM)  # type: ignore[arg-type]
+
+
+def test_phase3_docks_from_300_m_with_1000_deg_h_tumble_on_perfect_estimates():
+    layout = thruster_layout()
+    pe = PerfectEstimates(_guidance())
+    res = run(pe.step, layout, GEOM, np.array([-300.0, 0.0, 0.0]), FACING, (0.0, 1000.0, 0.0),
+              t_max=c.TIME_LIMIT, on_epoch=pe.on_epoch)
+    assert res.docked and not res.crashed and res.contact_speed < 0.12 and res.durations_ok
+    assert any(s["anticipation_s"] > 10.0 for s in pe.statuses)
+
+
+def test_phase2_fails_where_phase3_docks():
+    """The report's old system could not cope with ~1000 deg/h (it chased the instantaneous port position)."""
+    start, rate = np.array([-50.0, 0.0, 0.0]), (0.0, 1000.0, 0.0)
+    layout2 = thruster_layout(side_thrust=c.SIDE_THRUST_PHASE2)
+    pe2 = PerfectEstimates(PaperGuidance(GuidanceConfig(), "phase2", layout2, GEOM), drop_attitude=True)
+    res2 = run(pe2.step, layout2, GEOM, start, FACING, rate, t_max=c.TIME_LIMIT, on_epoch=pe2.on_epoch)
+    pe3 = PerfectEstimates(_guidance())
+    res3 = run(pe3.step, thruster_layout(), GEOM, start, FACING, rate, t_max=c.TIME_LIMIT, on_epoch=pe3.on_epoch)
+    assert res3.docked and not res2.docked
