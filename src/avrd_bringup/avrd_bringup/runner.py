@@ -92,12 +92,12 @@ def run(
     mode: str = "single",
     bag_dir: pathlib.Path | None = None,
     on_status: Callable[[dict[str, Any]], None] | None = None,
-    kill_node: tuple[str, float] | None = None,
+    kill_node: tuple[str, float, int] | None = None,
 ) -> dict[str, Any]:
     """Run the graph to an outcome; returns the summary (the ``--json`` object).
 
-    ``kill_node=(name, after_s)`` (multi mode, for fault tests): SIGKILL that node's process after ``after_s``
-    wall seconds of running.
+    ``kill_node=(name, after_cycles, signal)`` (multi mode, for fault tests): send that node's process ``signal``
+    (SIGKILL: it dies; SIGSTOP: it stops answering) once ``after_cycles`` cycles have run.
     """
     if mode not in ("single", "multi"):
         raise ValueError(f"mode must be 'single' or 'multi', got {mode!r}")
@@ -134,7 +134,8 @@ def _status_of(recorder) -> dict[str, Any] | None:
 
 def _run_single(sc, domain, bag_dir, on_status) -> dict[str, Any]:
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+
+    from avrd_common.ros_node import make_executor
 
     from .recorder import Recorder
 
@@ -143,7 +144,7 @@ def _run_single(sc, domain, bag_dir, on_status) -> dict[str, Any]:
     nodes: list = []
     recorder = None
     result: dict[str, Any] = {}
-    executor = SingleThreadedExecutor(context=ctx)
+    executor = make_executor(ctx)
     try:
         recorder = Recorder(bag_dir, context=ctx)
         executor.add_node(recorder)
@@ -160,7 +161,7 @@ def _run_single(sc, domain, bag_dir, on_status) -> dict[str, Any]:
                     last_cycle = sim.cycle
                     on_status({"cycle": sim.cycle, "sim_time_s": sim.truth.t, "fuel_used_kg": sim.truth.fuel_used})
             result = dict(sim.result)
-            _drain(executor, recorder, 2.0)
+            _drain(executor, recorder, 5.0, quiet=0.1)
         except KeyboardInterrupt:
             result = {"state": "aborted", "outcome": "aborted", "detail": "interrupted (Ctrl-C)"}
         except Exception as exc:  # a node's callback raised: the run stops with its reason, bag kept
@@ -182,13 +183,18 @@ def _run_single(sc, domain, bag_dir, on_status) -> dict[str, Any]:
     return result
 
 
-def _drain(executor, recorder, timeout: float) -> None:
-    """Spin until the recorder has the final RunStatus (and whatever came before it), bounded in time."""
+def _drain(executor, recorder, timeout: float, quiet: float = 0.5) -> None:
+    """Spin until the recorder has the final RunStatus and then nothing new for ``quiet`` s (bounded in time)."""
     end = time.monotonic() + timeout
-    while time.monotonic() < end and not recorder.final_status_seen:
+    last_total, last_change = -1, time.monotonic()
+    while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.02)
-    for _ in range(20):  # anything still queued
-        executor.spin_once(timeout_sec=0.0)
+        total = sum(recorder.counts.values())
+        now = time.monotonic()
+        if total != last_total:
+            last_total, last_change = total, now
+        elif recorder.final_status_seen and now - last_change > quiet:
+            return
 
 
 def _write_status(recorder, result: dict[str, Any]) -> None:
@@ -197,7 +203,8 @@ def _write_status(recorder, result: dict[str, Any]) -> None:
     from avrd_msgs.msg import RunStatus
     from rclpy.serialization import serialize_message
 
-    t = float(result.get("sim_time_s") or 0.0)
+    t = float(result.get("sim_time_s") or getattr(recorder, "_last_ns", 0) / 1e9)
+    result.setdefault("sim_time_s", t)
     msg = RunStatus(header=header(t), state="aborted", outcome="aborted", sim_time=t, detail=result.get("detail", ""))
     msg.fuel_used = msg.misalignment_deg = msg.closing_speed = msg.lateral_miss = msg.range = float("nan")
     recorder.write(tp.RUN_STATUS, serialize_message(msg))
@@ -209,7 +216,8 @@ def _mean(xs):
 
 def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> dict[str, Any]:
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+
+    from avrd_common.ros_node import make_executor
 
     from .recorder import Recorder
 
@@ -218,7 +226,7 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> dict[str, Any]:
     scenario_file.write_text(json.dumps(sc))
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
-    executor = SingleThreadedExecutor(context=ctx)
+    executor = make_executor(ctx)
     procs: dict[str, subprocess.Popen] = {}
     logs: dict[str, Any] = {}
     recorder = None
@@ -245,15 +253,15 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> dict[str, Any]:
                 now = time.monotonic()
                 if recorder.final_status_seen:
                     result = _status_of(recorder) or {}
-                    _drain(executor, recorder, 1.0)
+                    _drain(executor, recorder, 10.0)
                     break
                 n = recorder.counts.get(tp.RUN_STATUS, 0)
                 if n != last_seen:
                     last_seen, last_progress = n, now
                     if on_status:
                         on_status({"cycle": n - 1})
-                if kill_node and not killed and now - started > kill_node[1]:
-                    procs[kill_node[0]].kill()
+                if kill_node and not killed and n > kill_node[1]:
+                    procs[kill_node[0]].send_signal(kill_node[2])
                     killed = True
                 dead = [(name, p.returncode) for name, p in procs.items() if p.poll() is not None]
                 if dead:
@@ -298,6 +306,7 @@ def _stop_all(procs: dict[str, subprocess.Popen], grace: float = 3.0) -> None:
     for p in procs.values():
         if p.poll() is None:
             with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.pid, signal.SIGCONT)  # a stopped node must be able to take the SIGTERM
                 os.killpg(p.pid, signal.SIGTERM)
     end = time.monotonic() + grace
     for p in procs.values():

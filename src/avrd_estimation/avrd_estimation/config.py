@@ -10,8 +10,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from avrd_common import constants as c
 from avrd_common.schema import ConfigError
+
+from avrd_common import constants as c
 
 Vec3 = tuple[float, float, float]
 Vec6 = tuple[float, float, float, float, float, float]
@@ -40,34 +41,41 @@ class PositionFilterConfig:
     gate_enabled: bool = field(default=True, metadata={"doc": "INCORP 'ridiculous value' test on/off"})
     gate_probability: float = field(
         default=0.999,
-        metadata={"min": 0.5, "max": 0.999999999, "doc": "χ²(3) acceptance probability of the gate on (CVPOS−r̂)ᵀ(P_rr+R)⁻¹(·)"},
+        metadata={"min": 0.5, "max": 0.999999999, "doc": "χ²(3) acceptance of the gate on (CVPOS−r̂)ᵀ(P_rr+R)⁻¹(·)"},
     )
     thrust_rel_sigma: float = field(
         default=0.03, metadata={"min": 0.0, "max": 0.5, "doc": "1σ relative thrust-magnitude error per firing (PROPES)"}
     )
     thrust_rel_sigma_per_thruster: tuple[float, ...] | None = field(
-        default=None, metadata={"min": 0.0, "max": 0.5, "doc": "optional 14 per-thruster relative σ (overrides the above)"}
+        default=None,
+        metadata={"min": 0.0, "max": 0.5, "doc": "optional 14 per-thruster relative σ (overrides the above)"}
     )
     thrust_misalignment_sigma_deg: float = field(
         default=0.0, metadata={"min": 0.0, "max": 30.0, "doc": "1σ thrust-direction error per firing, deg (cross-axis)"}
     )
     q_position_m2: float = field(
-        default=1e-4, metadata={"min": 0.0, "doc": "constant diagonal Q on position per CYCLE_DT (model/numerical error)"}
+        default=1e-4,
+        metadata={"min": 0.0, "doc": "constant diagonal Q on position per CYCLE_DT (model/numerical error)"}
     )
     q_velocity_m2s2: float = field(
-        default=1e-6, metadata={"min": 0.0, "doc": "constant diagonal Q on velocity per CYCLE_DT (gravity-model residual)"}
+        default=1e-6,
+        metadata={"min": 0.0, "doc": "constant diagonal Q on velocity per CYCLE_DT (gravity-model residual)"}
     )
     gravity_gradient: bool = field(
-        default=True, metadata={"doc": "include the known gravity gradient n²(3(R̂·r)R̂ − r) in the propagated mean and Φ"}
+        default=True,
+        metadata={"doc": "include the known gravity gradient n²(3(R̂·r)R̂ − r) in the propagated mean and Φ"}
     )
     mean_motion: float = field(default=c.MEAN_MOTION, metadata={"min": 0.0, "doc": "orbital mean motion n, rad/s"})
     orbit_epoch_s: float = field(default=0.0, metadata={"doc": "time at which R̂ = +z (primary axes defined), s"})
     fuel_per_impulse: float = field(
         default=c.FUEL_PER_IMPULSE, metadata={"min": 0.0, "doc": "AK, kg/(N·s): estimated m = m0 − AK Σ F t"}
     )
-    empty_mass: float = field(default=c.EMPTY_MASS, metadata={"min": 0.0, "doc": "estimated mass never drops below this"})
+    empty_mass: float = field(
+        default=c.EMPTY_MASS, metadata={"min": 0.0, "doc": "estimated mass never drops below this"}
+    )
     epoch_tolerance_s: float = field(
-        default=1e-6, metadata={"min": 0.0, "max": 0.1, "doc": "a measurement stamp must equal the filter epoch to this"}
+        default=1e-6,
+        metadata={"min": 0.0, "max": 0.1, "doc": "a measurement stamp must equal the filter epoch to this"}
     )
     quaternion_norm_tolerance: float = field(
         default=1e-3, metadata={"min": 0.0, "max": 0.5, "doc": "IMU quaternion refused if | |q| − 1 | exceeds this"}
@@ -110,21 +118,27 @@ class AttitudeFilterConfig:
         default=c.TARGET_INERTIA_DIAG, metadata={"min": 1e-9, "doc": "target principal inertia, kg·m² (ININV⁻¹)"}
     )
     max_step_s: float = field(
-        default=1.25, metadata={"min": 1e-3, "max": 10.0, "doc": "largest RK2 sub-step of PRPESA, s (1.25: one per cycle)"}
+        default=1.25,
+        metadata={"min": 1e-3, "max": 10.0, "doc": "largest RK2 sub-step of PRPESA, s (1.25: one per cycle)"}
     )
     rk2_form: Literal["heun", "as_printed"] = field(
-        default="heun", metadata={"doc": "'heun' (q_t ⊙ in k2, 2nd order) or 'as_printed' (q̂ ⊙ in k2, eq [5] as OCR'd)"}
+        default="heun",
+        metadata={"doc": "'heun' (q_t ⊙ in k2, 2nd order) or 'as_printed' (q̂ ⊙ in k2, eq [5] as OCR'd)"}
     )
     norm_variance_floor: float = field(
         default=1e-10, metadata={"min": 0.0, "max": 1.0, "doc": "variance kept along q after renormalisation"}
     )
-    gate_enabled: bool = field(default=False, metadata={"doc": "χ² gate on the attitude innovation (not in the report)"})
+    gate_enabled: bool = field(
+        default=False, metadata={"doc": "χ² gate on the attitude innovation (not in the report)"}
+    )
     gate_probability: float = field(default=0.999, metadata={"min": 0.5, "max": 0.999999999, "doc": "χ²(3) acceptance"})
     epoch_tolerance_s: float = field(
-        default=1e-6, metadata={"min": 0.0, "max": 0.1, "doc": "a measurement stamp must equal the filter epoch to this"}
+        default=1e-6,
+        metadata={"min": 0.0, "max": 0.1, "doc": "a measurement stamp must equal the filter epoch to this"}
     )
     quaternion_norm_tolerance: float = field(
-        default=1e-3, metadata={"min": 0.0, "max": 0.5, "doc": "measured quaternion refused if | |q| − 1 | exceeds this"}
+        default=1e-3,
+        metadata={"min": 0.0, "max": 0.5, "doc": "measured quaternion refused if | |q| − 1 | exceeds this"}
     )
 
     def validate(self, path: str) -> None:

@@ -90,8 +90,12 @@ class SimNode(Node):
     def _graph_missing(self) -> list[str]:
         missing = []
         for topic, (pubs, subs) in self.expected_graph.items():
-            if self.count_publishers(topic) < pubs or self.count_subscribers(topic) < subs:
-                missing.append(topic)
+            n_pub, n_sub = self.count_publishers(topic), self.count_subscribers(topic)
+            if n_pub < pubs:
+                publisher = tp.BY_NAME[topic].publisher if topic in tp.BY_NAME else "?"
+                missing.append(f"{topic} (no publisher: {publisher})")
+            elif n_sub < subs:
+                missing.append(f"{topic} ({n_sub} of {subs} subscribers)")
         return missing
 
     def _who_is_late(self) -> str:

@@ -29,9 +29,10 @@ import math
 from typing import Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
+
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
-from numpy.typing import ArrayLike
 
 Rk2Form = Literal["heun", "as_printed"]
 

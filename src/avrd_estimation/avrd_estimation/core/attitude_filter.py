@@ -29,11 +29,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from avrd_common import quaternion as qt
 from avrd_common.types import AttitudeEstimate, NavMeasurement, ThrusterCommand
 from numpy.typing import ArrayLike
 from scipy import linalg
 from scipy.stats import chi2
+
+from avrd_common import quaternion as qt
 
 from ..config import AttitudeFilterConfig
 from . import attitude_dynamics as dyn
@@ -165,7 +166,8 @@ class AttitudeFilterStage:
             return self._estimate(cycle, False, float("nan"), f"rejected: {reason}", valid=False)
         self._updated = True
         if not getattr(meas, "valid", False):
-            return self._estimate(cycle, False, float("nan"), f"dead reckoning: {meas.reason or 'invalid measurement'}")
+            why = getattr(meas, "reason", "") or "invalid measurement"
+            return self._estimate(cycle, False, float("nan"), f"dead reckoning: {why}")
         reason = check_unit_quaternion(meas.target_attitude, cfg.quaternion_norm_tolerance, "target_attitude")
         if not reason:
             try:

@@ -13,7 +13,8 @@ Scenario (fixed geometry, lockstep DOCK timing):
 * ``truth_process_noise`` (default True) adds to the truth, once per cycle, the noise the filters' Q claims
   (position Q; attitude: q ← normalise(q + w), w ~ N(0, Q_q), L += N(0, Q_L)). This is the *matched* check of the
   filter equations. With it off the report's Q is much larger than anything in a noise-free torque-free truth,
-  so the attitude filter is conservative (NEES below its band) — reported, not a defect of the equations.
+  so the filters are conservative (50 runs × 120 cycles: attitude NEES ≈ 1.8, position ≈ 4.7, band [5.1, 7.0])
+  — a property of the report's Q, not a defect of the equations; the L estimate then converges much faster.
 
 Statistics (definitions):
 
@@ -38,12 +39,13 @@ import math
 import time
 
 import numpy as np
-from avrd_common import constants as c
-from avrd_common import quaternion as qt
 from avrd_common.geometry import thruster_layout
 from avrd_common.types import ImuSample, NavMeasurement, ThrusterCommand
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
 
 from ..config import AttitudeFilterConfig, PositionFilterConfig
 from . import propes

@@ -13,8 +13,9 @@ Choices where the seed is unclear (digest §9):
 from __future__ import annotations
 
 import numpy as np
-from avrd_common import quaternion as qt
 from numpy.typing import ArrayLike
+
+from avrd_common import quaternion as qt
 
 ESTCOV_V2_CONST = 0.016
 ATMCOV_COEF = 1.129e-9

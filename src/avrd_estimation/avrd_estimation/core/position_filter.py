@@ -25,12 +25,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from avrd_common import constants as c
-from avrd_common import quaternion as qt
 from avrd_common.geometry import ThrusterLayout
 from avrd_common.types import NavMeasurement, PositionEstimate, ThrusterCommand
 from scipy import linalg
 from scipy.stats import chi2
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
 
 from ..config import N_THRUSTERS, PositionFilterConfig
 from . import propes
@@ -152,7 +153,8 @@ class PositionFilterStage:
         self._updated = True
         self._take_imu(getattr(meas, "imu", None))
         if not getattr(meas, "valid", False):
-            return self._estimate(cycle, False, float("nan"), f"dead reckoning: {meas.reason or 'invalid measurement'}")
+            why = getattr(meas, "reason", "") or "invalid measurement"
+            return self._estimate(cycle, False, float("nan"), f"dead reckoning: {why}")
         reason = check_vector(getattr(meas, "chase_position", None), 3, "chase_position") or check_spd(
             getattr(meas, "position_cov", None), 3, "position_cov"
         )

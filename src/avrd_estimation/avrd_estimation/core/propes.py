@@ -23,8 +23,8 @@ gravity gradient, model/numerical error) but gives no formulas (digest §4.4, §
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

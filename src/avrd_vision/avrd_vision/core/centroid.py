@@ -3,13 +3,14 @@
 Centroiding (the seed gives none; OpenCV does the work):
 
 1. Background difference: a morphological top-hat (frame minus its grey opening with a
-   ``background_kernel_px`` square) removes black sky, the sunlit silhouette and its slow texture but
+   ``background_kernel_px`` disc) removes black sky, the sunlit silhouette and its slow texture but
    keeps spots smaller than the kernel.
 2. Threshold at ``max(threshold_dn, m + threshold_sigma · σ̂)``, m and σ̂ the median and robust (MAD)
    noise of the difference image sampled on a sparse grid (noise over the whole frame raises it).
 3. ``cv2.connectedComponentsWithStats`` (8-connected); components smaller than ``min_blob_area_px`` are
-   noise. None left → "no blob", more than one → "several blobs" (one lamp flashes per frame, so the
-   flash order identifies the lamp: FLASH_SEQUENCE).
+   noise. None left → "no blob"; a second blob with at least RIVAL_FLUX_FRACTION of the brightest one's
+   flux → "several blobs" (one lamp flashes per frame, so the flash order identifies the lamp:
+   FLASH_SEQUENCE; faint slivers left by a lit silhouette's edges do not count).
 4. Saturation rule (choice): more than ``max_saturated_px`` pixels at 255 in the blob → "saturated". A few
    clipped pixels at the core of a symmetric spot leave the centroid unbiased; a large flat top does not.
 5. Sub-pixel centroid: intensity-weighted mean over the blob's bounding box grown by one pixel, weights
@@ -30,12 +31,14 @@ from avrd_common.types import LampCentroid
 from ..config import VisionConfig
 from .camera import Camera
 
+RIVAL_FLUX_FRACTION = 0.35
+"""A second blob with at least this fraction of the brightest blob's flux makes the frame ambiguous."""
 _KERNELS: dict[int, np.ndarray] = {}
 
 
 def _kernel(size: int) -> np.ndarray:
     if size not in _KERNELS:
-        _KERNELS[size] = cv2.getStructuringElement(cv2.MORPH_RECT, (size, size))
+        _KERNELS[size] = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
     return _KERNELS[size]
 
 
@@ -79,7 +82,12 @@ def find_centroid(image: np.ndarray | None, lamp: int, camera: Camera, config: V
     if not blobs:
         return LampCentroid(lamp, False, reason="no blob")
     if len(blobs) > 1:
-        return LampCentroid(lamp, False, reason="several blobs")
+        # slivers of a lit silhouette's edge survive the top-hat; only blobs with a comparable flux compete
+        flux = np.bincount(labels.ravel(), weights=diff[ry : ry + rh, rx : rx + rw].ravel(), minlength=n)
+        best = max(blobs, key=lambda j: flux[j])
+        blobs = [j for j in blobs if flux[j] >= RIVAL_FLUX_FRACTION * flux[best]]
+        if len(blobs) > 1:
+            return LampCentroid(lamp, False, reason="several blobs")
     i = blobs[0]
     lx, ly = int(stats[i, cv2.CC_STAT_LEFT]), int(stats[i, cv2.CC_STAT_TOP])
     bw, bh = int(stats[i, cv2.CC_STAT_WIDTH]), int(stats[i, cv2.CC_STAT_HEIGHT])

@@ -1,0 +1,86 @@
+"""Monte-Carlo proof: both filters are consistent (NEES, NIS in their χ² bands), dead reckoning is honest."""
+import time
+
+import numpy as np
+import pytest
+from avrd_common.geometry import thruster_layout
+from avrd_common.types import ImuSample, NavMeasurement, ThrusterCommand
+from avrd_estimation.config import AttitudeFilterConfig, PositionFilterConfig
+from avrd_estimation.core.attitude_filter import AttitudeFilterStage
+from avrd_estimation.core.consistency import chi2_band, run_filter_check
+from avrd_estimation.core.measurement_models import atmcov, estcov
+from avrd_estimation.core.position_filter import PositionFilterStage
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
+
+
+@pytest.fixture(scope="module")
+def check():
+    return run_filter_check(runs=50, seed=0, cycles=60)
+
+
+def test_chi2_band_brackets_the_mean():
+    lo, hi = chi2_band(50, 6)
+    assert lo < 6.0 < hi and hi - lo < 2.5
+
+
+@pytest.mark.parametrize("stat", ["pos_nees", "pos_nis", "att_nees", "att_nis"])
+def test_averages_are_in_their_chi2_bands(check, stat):
+    lo, hi = check[f"{stat}_band"]
+    frac = check[f"{stat}_frac_cycles_in_band"]
+    print(f"{stat}: {check[stat]:.3f} in [{lo:.3f}, {hi:.3f}], cycles in band {frac:.2f}")
+    assert check[f"{stat}_in_band"], (check[stat], (lo, hi))
+    assert check[f"{stat}_frac_cycles_in_band"] >= 0.75
+
+
+def test_angular_momentum_converges_before_the_dead_reckoning(check):
+    conv = check["att_L_converged_cycle"]
+    rel = check["att_L_rel_rms_error_steady"]
+    print(f"L converged (σ_L settled) by cycle {conv}; steady relative RMS error {rel:.2f}")
+    assert conv is not None and conv < check["dr_start"]
+    sig = check["att_L_sigma_per_cycle"]
+    assert sig[conv] < 0.1 * sig[0]
+
+
+@pytest.mark.parametrize("f", ["pos", "att"])
+def test_dead_reckoning_covariance_grows_and_contains_the_truth(check, f):
+    print(f"{f}: DR trace monotonic {check[f + '_dr_trace_monotonic']}, inside 3σ {check[f + '_dr_inside_3sigma']:.3f}")
+    assert check[f"{f}_dr_trace_monotonic"]
+    assert check[f"{f}_dr_inside_3sigma"] >= 0.99
+    assert check[f"{f}_dr_ok"]
+
+
+def test_noise_free_truth_makes_the_report_q_conservative():
+    """Against a torque-free truth the report's Q is generous: attitude NEES falls below its band (reported)."""
+    r = run_filter_check(runs=10, seed=1, cycles=40, truth_process_noise=False)
+    print(f"noise-free truth: att NEES {r['att_nees']:.2f}, band {r['att_nees_band']}")
+    assert r["att_nees"] < r["att_nees_band"][0]
+
+
+def test_print_time_per_cycle():
+    """Update + propagation time per cycle of each filter (printed, not asserted)."""
+    layout = thruster_layout()
+    pf = PositionFilterStage(PositionFilterConfig(), layout, 2000.0, 0.1)
+    af = AttitudeFilterStage(AttitudeFilterConfig(), 0.1)
+    rng = np.random.default_rng(5)
+    n = 200
+    tp = ta = 0.0
+    for k in range(n):
+        t = 0.1 + k * c.CYCLE_DT
+        z = np.array([-300.0, 0.0, 0.0]) + rng.normal(size=3)
+        q = qt.from_ypr_deg(k * 0.5, 0.0, 0.0)
+        m = NavMeasurement(k, t, True, chase_position=z, position_cov=estcov(300.0, qt.IDENTITY),
+                           target_attitude=q, attitude_cov=atmcov(300.0), imu=ImuSample(t, qt.IDENTITY, np.zeros(3)))
+        d = np.zeros(14)
+        d[[0, 5, 9]] = rng.uniform(0.1, c.CYCLE_DT, 3)
+        cmd = ThrusterCommand(k, t + 0.6333, d)
+        s = time.perf_counter()
+        pf.on_measurement(m)
+        pf.on_command(cmd, t + c.CYCLE_DT)
+        tp += time.perf_counter() - s
+        s = time.perf_counter()
+        af.on_measurement(m)
+        af.on_command(cmd, t + c.CYCLE_DT)
+        ta += time.perf_counter() - s
+    print(f"\nposition filter: {1e3 * tp / n:.3f} ms per cycle; attitude filter: {1e3 * ta / n:.3f} ms per cycle")

@@ -1,0 +1,147 @@
+"""VisionPipeline: end-to-end accuracy, determinism, invalid cases, motion compensation, speed."""
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from avrd_common.constants import FLASH_DT
+from avrd_common.quaternion import angle_between_deg, dcm, integrate_body_rate
+from avrd_common.schema import ConfigError, build
+from avrd_common.types import ChaseTruth, CycleInput, FlashTruth, ImuSample, TargetTruth
+from avrd_vision.config import VisionConfig
+from avrd_vision.core.pipeline import VisionPipeline
+from avrd_vision.core.table_iv1 import static_cycle
+
+from conftest import facing_scene, random_scene
+
+
+def test_measurement_close_to_truth(geometry, config):
+    pipe = VisionPipeline(config, geometry, seed=1)
+    rng = np.random.default_rng(0)
+    for range_m in (8.0, 60.0, 250.0):
+        lens = "long" if range_m > 15 else "short"
+        x, q_c, q_t = random_scene(range_m, geometry, rng)
+        pipe.set_attitude_prior(0.1, q_t)
+        meas, images = pipe.process(static_cycle(x, q_c, q_t, lens), keep_images=True)
+        assert meas.valid, meas.reason
+        assert meas.t == pytest.approx(3 * FLASH_DT)
+        assert len(images) == 4 and images[0].shape == (480, 640) and images[0].dtype == np.uint8
+        assert [c.lamp for c in meas.centroids] == [2, 1, 3, 2]
+        err = meas.chase_position - x
+        sigma = np.sqrt(np.diag(meas.position_cov))
+        assert np.all(np.abs(err) < 5 * sigma + 1e-3)  # within the eq [30]-[33] covariance
+        assert np.radians(angle_between_deg(meas.target_attitude, q_t)) < 5 * np.sqrt(meas.attitude_cov[0, 0])
+        np.testing.assert_allclose(meas.position_cov, meas.position_cov.T)
+
+
+def test_deterministic_per_seed(geometry, config):
+    cycles = [facing_scene(r, geometry, cycle=i, t0=1.2333 * i) for i, r in enumerate((200.0, 150.0, 100.0))]
+
+    def run(seed):
+        pipe = VisionPipeline(config, geometry, seed)
+        return [pipe.process(c, keep_images=True) for c in cycles]
+
+    a, b, c = run(7), run(7), run(8)
+    for (ma, ia), (mb, ib) in zip(a, b):
+        np.testing.assert_array_equal(ma.chase_position, mb.chase_position)
+        assert all(np.array_equal(x, y) for x, y in zip(ia, ib))
+    assert not np.array_equal(a[0][0].chase_position, c[0][0].chase_position)
+
+
+def test_line128_images(geometry, config):
+    pipe = VisionPipeline(replace(config, camera="line128"), geometry, seed=2)
+    meas, images = pipe.process(facing_scene(100.0, geometry), keep_images=True)
+    assert meas.valid, meas.reason
+    assert images[3].shape == (128, 170)
+
+
+def test_clutter_still_measures(geometry, config):
+    pipe = VisionPipeline(replace(config, clutter=True), geometry, seed=3)
+    meas, images = pipe.process(facing_scene(40.0, geometry), keep_images=True)
+    assert meas.valid, meas.reason
+    assert np.count_nonzero(images[0] > config.background_dn + 10) > 100  # the silhouette is there
+    assert np.linalg.norm(meas.chase_position - facing_scene(40.0, geometry).flashes[3].chase.position) < 0.5
+
+
+def _nan_cycle(geometry):
+    cyc = facing_scene(50.0, geometry)
+    cyc.flashes[2].target.attitude = np.array([np.nan, 0, 0, 1.0])
+    return cyc
+
+
+@pytest.mark.parametrize(
+    "make, reason",
+    [
+        (_nan_cycle, "non-finite state at flash 2"),
+        (lambda g: replace(facing_scene(50.0, g), lens="zoom"), "unknown lens 'zoom'"),
+        (lambda g: replace(facing_scene(50.0, g), flashes=facing_scene(50.0, g).flashes[::-1][:3]), "expected 4"),
+        (lambda g: replace(facing_scene(50.0, g), imu=ImuSample(0.1, np.zeros(4), np.zeros(3))), "invalid IMU"),
+    ],
+)
+def test_bad_input_is_invalid_not_an_exception(geometry, config, make, reason):
+    meas, images = VisionPipeline(config, geometry, 0).process(make(geometry), keep_images=True)
+    assert not meas.valid and meas.reason.startswith(reason)
+    assert images is None
+
+
+def test_lamp_behind_camera_or_out_of_view(geometry, config):
+    cyc = facing_scene(50.0, geometry)
+    away = static_cycle(cyc.flashes[0].chase.position, np.array([0.0, 0, 0, 1.0]), np.array([0.0, 0, 0, 1]), "long")
+    meas, _ = VisionPipeline(config, geometry, 0).process(away)  # chase x points away from the target
+    assert not meas.valid
+    assert meas.reason == "lamp 2 (flash 0) invalid: no blob (lamp behind camera)"
+    assert np.all(np.isnan(meas.chase_position))
+
+
+def _moving_cycle(geometry, yaw_rate):
+    """Chase at 120 m, camera on the aid, yawing at yaw_rate: images drift between flashes."""
+    base = facing_scene(120.0, geometry)
+    q3 = base.flashes[3].chase.attitude
+    flashes = []
+    for i, f in enumerate(base.flashes):
+        q = integrate_body_rate(q3, [0.0, 0.0, yaw_rate], (i - 3) * FLASH_DT)
+        chase = ChaseTruth(f.chase.t, f.chase.position, np.zeros(3), q, np.array([0, 0, yaw_rate]), 1900.0)
+        flashes.append(FlashTruth(i, f.lamp, chase, TargetTruth(f.chase.t, f.target.attitude, np.zeros(3), np.zeros(3))))
+    return CycleInput(0, 0.0, flashes, ImuSample(0.1, q3, np.array([0, 0, yaw_rate])), "long"), base
+
+
+def test_motion_compensation_removes_drift(geometry, config):
+    cyc, base = _moving_cycle(geometry, np.radians(1.0))  # ~6 px drift over the 0.1 s
+    truth = base.flashes[3].chase.position
+    q_t = base.flashes[3].target.attitude
+    errs = {}
+    for on in (True, False):
+        pipe = VisionPipeline(replace(config, motion_compensation=on), geometry, seed=4)
+        pipe.set_attitude_prior(0.1, q_t)
+        meas, _ = pipe.process(cyc)
+        assert meas.valid, meas.reason
+        e_body = dcm(cyc.imu.attitude) @ (meas.chase_position - truth)
+        errs[on] = (np.linalg.norm(e_body), angle_between_deg(meas.target_attitude, q_t))
+    assert errs[True][0] < errs[False][0] / 3
+    assert errs[True][1] < errs[False][1] / 3
+
+
+def test_config_schema():
+    cfg = build(VisionConfig, {"camera": "line128", "clutter": True, "yz_constant": 0.0016})
+    assert cfg.camera == "line128" and cfg.yz_constant == 0.0016
+    for bad in ({"camera": "hdtv"}, {"background_kernel_px": 8}, {"mprove_passes": 5, "mprove_max_passes": 3},
+                {"lamp_min_peak_dn": 10.0}, {"focal_long_m": -1.0}):
+        with pytest.raises(ConfigError):
+            build(VisionConfig, bad)
+
+
+def test_speed_one_cycle(geometry, config):
+    """Render + centroid + interpretation of one 4-frame 640×480 cycle (printed, not asserted)."""
+    rng = np.random.default_rng(5)
+    cycles = [static_cycle(*random_scene(r, geometry, rng), "long") for r in rng.uniform(20, 280, 60)]
+    for clutter in (False, True):
+        pipe = VisionPipeline(replace(config, clutter=clutter), geometry, seed=5)
+        for c in cycles[:5]:
+            pipe.process(c)
+        t = time.perf_counter()
+        n_valid = sum(pipe.process(c)[0].valid for c in cycles)
+        ms = (time.perf_counter() - t) / len(cycles) * 1e3
+        print(f"\nvision cycle (4 frames 640x480, clutter={clutter}): {ms:.2f} ms, {n_valid}/{len(cycles)} valid")
+        assert n_valid > 0.8 * len(cycles)
