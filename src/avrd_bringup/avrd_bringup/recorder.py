@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import pathlib
 import struct
+import time
 import threading
 from typing import Any
 
@@ -56,6 +57,7 @@ class Recorder(Node):
         self._closed = False
         self.counts: dict[str, int] = {}
         self.final_status_seen = False
+        self.status_wall: tuple[float | None, float | None] = (None, None)  # first, last RunStatus (wall)
         self._conn = {}
         for topic in tp.GRAPH:
             self._conn[topic.name] = self.writer.add_connection(topic.name, topic.type, typestore=self.store)
@@ -85,6 +87,8 @@ class Recorder(Node):
         if topic in TF_TOPICS or (topic in TF_STATIC_TOPICS and not self._static_done):
             self._write_tf(topic, self.store.deserialize_cdr(raw, self._conn[topic].msgtype), ns)
         if topic == tp.RUN_STATUS:
+            now = time.monotonic()
+            self.status_wall = (self.status_wall[0] or now, now)
             msg = self.store.deserialize_cdr(raw, self._conn[topic].msgtype)
             if msg.state in ("finished", "aborted"):
                 self.final_status_seen = True

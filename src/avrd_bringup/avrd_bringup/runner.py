@@ -180,7 +180,14 @@ def _run_single(sc, domain, bag_dir, on_status) -> dict[str, Any]:
             rclpy.shutdown(context=ctx)
     result.setdefault("cycles", None)
     result["recorded_messages"] = sum(recorder.counts.values()) if recorder else 0
+    result["loop_wall_s"] = _loop_wall(recorder)
     return result
+
+
+def _loop_wall(recorder) -> float | None:
+    """Wall time from cycle 0 to the final status: the run without start-up and shutdown."""
+    first, last = recorder.status_wall if recorder else (None, None)
+    return round(last - first, 3) if first is not None and last is not None else None
 
 
 def _drain(executor, recorder, timeout: float, quiet: float = 0.5) -> None:
@@ -291,6 +298,7 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> dict[str, Any]:
         if ctx.ok():
             rclpy.shutdown(context=ctx)
     result["recorded_messages"] = sum(recorder.counts.values()) if recorder else 0
+    result["loop_wall_s"] = _loop_wall(recorder)
     result["node_logs"] = str(run_dir)
     return result
 

@@ -41,5 +41,5 @@ class FilterNode(Node):
             self.stage.on_command(mc.command_from_msg(inputs["cmd"]), meas.t)
         estimate = self.stage.on_measurement(meas)
         if estimate.reason and not estimate.measurement_used and meas.valid:
-            self.get_logger().warn(f"cycle {cycle}: measurement not used: {estimate.reason}")
+            self.get_logger().debug(f"cycle {cycle}: measurement not used: {estimate.reason}")
         self.pub.publish(self._to_msg(estimate))

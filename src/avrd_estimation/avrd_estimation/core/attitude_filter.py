@@ -32,7 +32,7 @@ import numpy as np
 from avrd_common.types import AttitudeEstimate, NavMeasurement, ThrusterCommand
 from numpy.typing import ArrayLike
 from scipy import linalg
-from scipy.stats import chi2
+from avrd_common.stats import chi2_ppf
 
 from avrd_common import quaternion as qt
 
@@ -136,7 +136,7 @@ class AttitudeFilterStage:
         self._updated = False
         self._rejected = 0
         self._note = ""
-        self._gate = float(chi2.ppf(config.gate_probability, 3))
+        self._gate = chi2_ppf(config.gate_probability, 3)
 
     # --- read-only views -------------------------------------------------------------------
     @property

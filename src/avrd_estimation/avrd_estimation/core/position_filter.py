@@ -28,7 +28,7 @@ import numpy as np
 from avrd_common.geometry import ThrusterLayout
 from avrd_common.types import NavMeasurement, PositionEstimate, ThrusterCommand
 from scipy import linalg
-from scipy.stats import chi2
+from avrd_common.stats import chi2_ppf
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
@@ -51,7 +51,7 @@ class UpdateResult:
 
 def gate_threshold(probability: float, dof: int = 3) -> float:
     """χ² quantile used by the INCORP gate."""
-    return float(chi2.ppf(probability, dof))
+    return chi2_ppf(probability, dof)
 
 
 def kalgan(p: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, tuple]:
