@@ -109,6 +109,12 @@ def cmd_bench(args) -> int:
     return bench_main(args)
 
 
+def _analysis(name: str, args) -> int:
+    from . import analysis
+
+    return getattr(analysis, name)(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="avrd", description="Autonomous video rendezvous and docking (MCR-84-502).")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -125,6 +131,27 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_args(p)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_bench)
+    p = sub.add_parser("measure-errors", help="Table IV-1: image-interpretation errors at 10-286 m vs the paper")
+    p.add_argument("--camera", choices=["broadcast", "line128"], default="broadcast")
+    p.add_argument("--trials", type=int, default=200, help="random placements per range")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=lambda a: _analysis("cmd_measure_errors", a))
+    p = sub.add_parser("filter-check", help="NEES/NIS consistency of both filters over seeded runs")
+    p.add_argument("--runs", type=int, default=50)
+    p.add_argument("--cycles", type=int, default=120)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=lambda a: _analysis("cmd_filter_check", a))
+    p = sub.add_parser("batch", help="seeded runs one after another over rates x axes; success, median time, fuel")
+    _add_scenario_args(p)
+    p.add_argument("--rates", default="0,500,1000", help="tumble rates, deg/h, comma-separated")
+    p.add_argument("--axes", default="pitch,yaw", help="tumble axes, comma-separated (yaw, pitch, roll)")
+    p.add_argument("--runs", type=int, default=10, help="runs per cell")
+    p.add_argument("--engine", choices=["graph", "pure"], default="graph",
+                   help="graph: the ROS graph in one process (recorded to a temporary bag); pure: the cores only")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=lambda a: _analysis("cmd_batch", a))
     p = sub.add_parser("test", help="the whole test suite (handled by the ./avrd script: pytest)")
     return ap
 
