@@ -6,6 +6,7 @@
   <maintainer email="avrd@example.com">AVRD engineers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>avrd_common</exec_depend>
+  <exec_depend>avrd_sim</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>avrd_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from avrd_common.geometry import Geometry
 from avrd_vision.config import VisionConfig
 from avrd_vision.core.camera import make_camera
@@ -31,7 +32,8 @@ def facing_scene(range_m: float, geometry: Geometry, lens: str = "long", t0: flo
 def random_scene(range_m: float, geometry: Geometry, rng: np.random.Generator, half_fov_rad: float = 0.05):
     """Table IV-1 placement, redrawn until all three lamps are really visible (facing the camera)."""
     cam = make_camera(VisionConfig(), "long" if range_m > 15 else "short")
-    while True:
+    for _ in range(1000):
         x, q_c, q_t = place_chase(range_m, geometry, half_fov_rad, 0.15, rng)
         if lamp_visibility([1, 2, 3], x, q_c, q_t, geometry, cam, 2.0)[0].all():
             return x, q_c, q_t
+    raise RuntimeError(f"no visible placement at {range_m} m")

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from avrd_common.quaternion import from_ypr_deg
 from avrd_vision.core.camera import PROFILES, lamps_in_camera, make_camera, project
 

@@ -5,10 +5,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from scipy.special import erf
+
 from avrd_common.types import LampCentroid
 from avrd_vision.core.camera import make_camera
 from avrd_vision.core.centroid import compensate_motion, find_centroid
-from scipy.special import erf
 
 
 def spot(shape, col, row, peak, sigma=0.8, bg=8.0, noise=0.0, rng=None):
@@ -75,7 +76,7 @@ def test_several_blobs_and_saturation(config):
     burnt = spot((480, 640), 200.3, 200.2, 60000.0, sigma=1.5)
     assert find_centroid(burnt, 1, cam, config).reason == "saturated"
     lenient = replace(config, max_saturated_px=10_000)
-    assert find_centroid(burnt, 1, cam, lenient).valid
+    assert find_centroid(burnt, 1, cam, lenient).reason != "saturated"  # the rule is the configured count
 
 
 def test_spot_on_textured_silhouette(config):

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from avrd_common.quaternion import dcm, from_ypr_deg
 from avrd_vision.core.covariance import attitude_cov, attitude_variance, position_cov, position_variances
 

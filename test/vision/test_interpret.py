@@ -6,12 +6,12 @@ from dataclasses import replace
 import cv2
 import numpy as np
 import pytest
+from conftest import random_scene
+from scipy.spatial.transform import Rotation
+
 from avrd_common.quaternion import angle_between_deg, dcm, qmul
 from avrd_vision.core.camera import make_camera
 from avrd_vision.core.interpret import atitud, interpret, jacobian, mprove, predict
-from scipy.spatial.transform import Rotation
-
-from conftest import random_scene
 
 
 def _uv(x, q_c, q_t, geometry, f):
@@ -94,13 +94,13 @@ def test_cross_check_with_opencv_p3p(geometry, config):
         # OpenCV camera: x right (= u), y down (= -v), z forward (= camera x)
         col, row = cam.uv_to_pixel(uv[:, 0], uv[:, 1])
         k = np.array([[cam.focal_m / cam.pitch_x_m, 0, cam.cx], [0, cam.focal_m / cam.pitch_y_m, cam.cy], [0, 0, 1]])
-        n, rvecs, tvecs = cv2.solveP3P(geometry.lamps.astype(np.float64), np.column_stack([col, row]).astype(np.float64),
-                                       k, None, flags=cv2.SOLVEPNP_P3P)
+        pix = np.column_stack([col, row]).astype(np.float64)
+        n, rvecs, tvecs = cv2.solveP3P(geometry.lamps.astype(np.float64), pix, k, None, flags=cv2.SOLVEPNP_P3P)
         assert n >= 1
         cv_to_cam = np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], dtype=float)
         a_c = dcm(q_c)
         poses = []
-        for rv, tv in zip(rvecs, tvecs):
+        for rv, tv in zip(rvecs, tvecs, strict=True):
             r_cam = cv_to_cam @ cv2.Rodrigues(rv)[0]  # target → camera axes
             t_cam = cv_to_cam @ tv.ravel()
             a_t = r_cam.T @ a_c

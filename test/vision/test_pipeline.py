@@ -6,6 +6,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import facing_scene, random_scene
+
 from avrd_common.constants import FLASH_DT
 from avrd_common.quaternion import angle_between_deg, dcm, integrate_body_rate
 from avrd_common.schema import ConfigError, build
@@ -13,8 +15,6 @@ from avrd_common.types import ChaseTruth, CycleInput, FlashTruth, ImuSample, Tar
 from avrd_vision.config import VisionConfig
 from avrd_vision.core.pipeline import VisionPipeline
 from avrd_vision.core.table_iv1 import static_cycle
-
-from conftest import facing_scene, random_scene
 
 
 def test_measurement_close_to_truth(geometry, config):
@@ -44,9 +44,9 @@ def test_deterministic_per_seed(geometry, config):
         return [pipe.process(c, keep_images=True) for c in cycles]
 
     a, b, c = run(7), run(7), run(8)
-    for (ma, ia), (mb, ib) in zip(a, b):
+    for (ma, ia), (mb, ib) in zip(a, b, strict=True):
         np.testing.assert_array_equal(ma.chase_position, mb.chase_position)
-        assert all(np.array_equal(x, y) for x, y in zip(ia, ib))
+        assert all(np.array_equal(x, y) for x, y in zip(ia, ib, strict=True))
     assert not np.array_equal(a[0][0].chase_position, c[0][0].chase_position)
 
 
@@ -101,9 +101,10 @@ def _moving_cycle(geometry, yaw_rate):
     q3 = base.flashes[3].chase.attitude
     flashes = []
     for i, f in enumerate(base.flashes):
-        q = integrate_body_rate(q3, [0.0, 0.0, yaw_rate], (i - 3) * FLASH_DT)
+        q = integrate_body_rate(q3, [0.0, 0.0, -yaw_rate], (3 - i) * FLASH_DT)  # back from the epoch
         chase = ChaseTruth(f.chase.t, f.chase.position, np.zeros(3), q, np.array([0, 0, yaw_rate]), 1900.0)
-        flashes.append(FlashTruth(i, f.lamp, chase, TargetTruth(f.chase.t, f.target.attitude, np.zeros(3), np.zeros(3))))
+        target = TargetTruth(f.chase.t, f.target.attitude, np.zeros(3), np.zeros(3))
+        flashes.append(FlashTruth(i, f.lamp, chase, target))
     return CycleInput(0, 0.0, flashes, ImuSample(0.1, q3, np.array([0, 0, yaw_rate])), "long"), base
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 
 import pytest
+
 from avrd_vision.core.table_iv1 import PAPER, measure_errors
 
 KEYS = {"range_m", "x_sigma_m", "yz_sigma_m", "attitude_sigma_deg", "valid_fraction",

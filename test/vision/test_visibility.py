@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+
 from avrd_common.quaternion import from_ypr_deg
 from avrd_vision.core.camera import make_camera
 from avrd_vision.core.table_iv1 import pointing_attitude

@@ -38,6 +38,11 @@ class PositionFilterConfig:
         default=(400.0, 363.0, 363.0, 0.03, 0.03, 0.03),
         metadata={"min": 1e-12, "doc": "diagonal of the initial P (INIPAR), m² and (m/s)²"},
     )
+    initial_from_scenario: bool = field(
+        default=True,
+        metadata={"doc": "take ESTATE and P from the chase section's initial mean and σ² instead (INIPAR draws the "
+                         "truth from N(ESTATE, P): they are one thing, so a scenario that moves the start moves both)"},
+    )
     gate_enabled: bool = field(default=True, metadata={"doc": "INCORP 'ridiculous value' test on/off"})
     gate_probability: float = field(
         default=0.999,

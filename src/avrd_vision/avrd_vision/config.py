@@ -64,7 +64,7 @@ class VisionConfig:
         default=6, metadata={"min": 2, "max": 50, "doc": "half size of the rendered window around a spot, px"}
     )
     fov_margin_px: float = field(
-        default=2.0, metadata={"min": 0.0, "max": 20.0, "doc": "a lamp closer than this to the image edge is out of view"}
+        default=2.0, metadata={"min": 0.0, "max": 20.0, "doc": "a lamp nearer the image edge is out of view, px"}
     )
     threshold_dn: float = field(
         default=15.0, metadata={"min": 1.0, "max": 250.0, "doc": "minimum background-difference threshold, DN"}
@@ -86,7 +86,7 @@ class VisionConfig:
     )
     mprove_passes: int = field(default=2, metadata={"min": 0, "max": 20, "doc": "MPROVE Newton-Raphson passes"})
     mprove_max_passes: int = field(
-        default=6, metadata={"min": 0, "max": 50, "doc": "extra passes allowed while the residual exceeds newton_tol_px"}
+        default=6, metadata={"min": 0, "max": 50, "doc": "extra passes while the residual exceeds newton_tol_px"}
     )
     newton_tol_px: float = field(
         default=0.05, metadata={"min": 1e-9, "max": 100.0, "doc": "MPROVE converged when the RMS residual is below, px"}
@@ -99,7 +99,7 @@ class VisionConfig:
         default=10.0, metadata={"min": 0.0, "doc": "an older last attitude is not used as a prior, s"}
     )
     yz_constant: float = field(
-        default=0.016, metadata={"min": 0.0, "max": 10.0, "doc": "constant of V2, eq [31] (text .016, listing .0016), m²"}
+        default=0.016, metadata={"min": 0.0, "max": 10.0, "doc": "V2 constant, eq [31] (text .016, listing .0016), m²"}
     )
 
     def validate(self, path: str) -> None:

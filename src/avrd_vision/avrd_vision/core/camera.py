@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from avrd_common.quaternion import dcm
 from avrd_common.types import Lens
 

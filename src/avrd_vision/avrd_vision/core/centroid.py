@@ -11,8 +11,9 @@ Centroiding (the seed gives none; OpenCV does the work):
    noise. None left → "no blob"; a second blob with at least RIVAL_FLUX_FRACTION of the brightest one's
    flux → "several blobs" (one lamp flashes per frame, so the flash order identifies the lamp:
    FLASH_SEQUENCE; faint slivers left by a lit silhouette's edges do not count).
-4. Saturation rule (choice): more than ``max_saturated_px`` pixels at 255 in the blob → "saturated". A few
-   clipped pixels at the core of a symmetric spot leave the centroid unbiased; a large flat top does not.
+4. Saturation rule (choice): more than ``max_saturated_px`` pixels at 255 in the frame → "saturated"
+   (tested first: only a lamp can clip, and the top-hat would hollow out a large flat top). A few clipped
+   pixels at the core of a symmetric spot leave the centroid unbiased; a large flat top does not.
 5. Sub-pixel centroid: intensity-weighted mean over the blob's bounding box grown by one pixel, weights
    = frame minus the local background (median of a ring two pixels outside the box), clipped at zero.
 
@@ -25,6 +26,7 @@ from collections.abc import Sequence
 
 import cv2
 import numpy as np
+
 from avrd_common.constants import FLASH_SEQUENCE
 from avrd_common.types import LampCentroid
 
@@ -63,6 +65,8 @@ def find_centroid(image: np.ndarray | None, lamp: int, camera: Camera, config: V
         return LampCentroid(lamp, False, reason="empty image")
     if np.count_nonzero(img >= 250) > 0.5 * img.size:
         return LampCentroid(lamp, False, reason="all white")
+    if np.count_nonzero(img == 255) > config.max_saturated_px:  # before the top-hat hollows a big spot out
+        return LampCentroid(lamp, False, reason="saturated")
 
     k = config.background_kernel_px
     diff = cv2.morphologyEx(img, cv2.MORPH_TOPHAT, _kernel(k))
@@ -93,10 +97,6 @@ def find_centroid(image: np.ndarray | None, lamp: int, camera: Camera, config: V
     bw, bh = int(stats[i, cv2.CC_STAT_WIDTH]), int(stats[i, cv2.CC_STAT_HEIGHT])
     x0, y0 = rx + lx, ry + ly
     h, w = img.shape
-    in_blob = labels[ly : ly + bh, lx : lx + bw] == i
-    n_sat = int(np.count_nonzero(in_blob & (img[y0 : y0 + bh, x0 : x0 + bw] == 255)))
-    if n_sat > config.max_saturated_px:
-        return LampCentroid(lamp, False, reason="saturated")
 
     # local background from a ring two pixels outside the box, weights inside the box grown by one
     ring_lo_x, ring_hi_x = max(x0 - 2, 0), min(x0 + bw + 2, w)

@@ -12,6 +12,7 @@ r is the range of the chase from the target centre, |x|, from the measurement it
 from __future__ import annotations
 
 import numpy as np
+
 from avrd_common.quaternion import dcm
 
 V1_COEFF = 8e-7

@@ -37,6 +37,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from avrd_common.geometry import Geometry
 from avrd_common.quaternion import angle_between_deg, canonical, dcm, from_dcm, qmul
 
@@ -181,7 +182,7 @@ def position_for_attitude(
     a_c = dcm(chase_attitude)
     known = geometry.lamps @ dcm(q_t) @ a_c.T - geometry.camera_offset  # r + A_c x, rows
     rows, rhs = [], []
-    for (u, v), k in zip(np.asarray(uv, float), known):
+    for (u, v), k in zip(np.asarray(uv, float), known, strict=True):
         for coef in (np.array([u, focal_m, 0.0]), np.array([v, 0.0, -focal_m])):
             rows.append(-coef @ a_c)  # coef · r = coef · (k − A_c x) = 0
             rhs.append(-(coef @ k))
@@ -288,6 +289,9 @@ def interpret(
     if prior_ok:
         best = min(good, key=lambda g: angle_between_deg(prior_attitude, g.target_attitude))
     else:
-        best = max(good, key=lambda g: float(np.mean(facing_cosines(g.chase_position, g.target_attitude, a_c, geometry))))
+        def frontal(g: Interpretation) -> float:
+            return float(np.mean(facing_cosines(g.chase_position, g.target_attitude, a_c, geometry)))
+
+        best = max(good, key=frontal)
     best.candidates = len(good)
     return best

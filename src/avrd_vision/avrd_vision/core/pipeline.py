@@ -13,6 +13,7 @@ a failed interpretation. ``process`` never raises for bad input.
 from __future__ import annotations
 
 import numpy as np
+
 from avrd_common.constants import FLASH_SEQUENCE, MEASUREMENT_OFFSET
 from avrd_common.geometry import Geometry
 from avrd_common.types import CycleInput, LampCentroid, NavMeasurement

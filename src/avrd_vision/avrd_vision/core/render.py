@@ -4,9 +4,9 @@ The seed simulates the camera only as a field-of-view test (FLASH returns U, V, 
 camera was used in Phase 2. Here one frame per flash is rendered so the centroiding is exercised:
 
 * black sky at ``background_dn``; optionally (``clutter``) the sunlit target silhouette, the convex hull
-  of the two projected end circles of the LDEF cylinder, filled with ``clutter_level_dn`` plus a smooth
-  texture (fixed in the image, generated once per camera: a simplification, it does not move with the
-  target surface);
+  of the two projected end circles of the LDEF cylinder, blurred by the PSF and filled with
+  ``clutter_level_dn`` plus a smooth texture (fixed in the image, generated once per camera: a
+  simplification, it does not move with the target surface);
 * the lamp, when :func:`lamp_visibility` says it is seen, as a Gaussian PSF integrated over each pixel,
   peak brightness ``lamp_peak_dn_at_1m / range²`` with the floor ``lamp_min_peak_dn``;
 * read noise and shot noise, then rounding and saturation to 0…255.
@@ -20,9 +20,10 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.special import ndtr
+
 from avrd_common.geometry import Geometry
 from avrd_common.types import FlashTruth
-from scipy.special import ndtr
 
 from ..config import VisionConfig
 from .camera import Camera, lamps_in_camera, project
@@ -83,8 +84,11 @@ def render_flash(
         if poly is not None:
             hull = cv2.convexHull(np.rint(poly * 16).astype(np.int32))
             mask = np.zeros((h, w), dtype=np.uint8)
-            cv2.fillConvexPoly(mask, hull, 255, lineType=cv2.LINE_8, shift=4)
-            cv2.copyTo(texture, mask, image)
+            cv2.fillConvexPoly(mask, hull, 255, lineType=cv2.LINE_AA, shift=4)
+            # the optics blur the outline too (same PSF): a soft edge leaves no staircase for the top-hat
+            mask = cv2.GaussianBlur(mask, (0, 0), config.psf_sigma_px)
+            lit = cv2.multiply(cv2.subtract(texture, image), mask, scale=1.0 / 255.0)
+            image = cv2.add(image, lit)
 
     visible, col, row, reasons, r_cam = lamp_visibility(
         [flash.lamp],

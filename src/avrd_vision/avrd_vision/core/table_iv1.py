@@ -14,8 +14,8 @@ For each range and trial (choices, the report does not say how its table was mad
   error of ``prior_sigma_deg`` per axis: this stands for the attitude filter's estimate, which in closed
   loop resolves the 3-point pose ambiguity (core.interpret). With ``prior_sigma_deg=None`` there is no
   prior and the most-frontal rule chooses, as for a first measurement: with the project's lamp layout it
-  picks the mirror solution in roughly 10 % of the random views, and those gross errors (tens of degrees)
-  then dominate the attitude and position RMS. "gross_fraction" (an extra key) counts valid trials with
+  picks a wrong solution in about 20-25 % of these random views, and those gross errors (tens of
+  degrees, ~1 m) then dominate the attitude and position RMS. "gross_fraction" (an extra key) counts valid trials with
   an attitude error above 10°.
 
 Errors: position error in chase axes, A_c (x̂ − x): "x_sigma_m" is the RMS along chase x, "yz_sigma_m" the
@@ -28,11 +28,12 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
+from scipy.spatial.transform import Rotation
+
 from avrd_common.constants import FLASH_DT, FLASH_SEQUENCE, LENS_SWITCH_RANGE
 from avrd_common.geometry import Geometry
 from avrd_common.quaternion import conj, dcm, qmul
 from avrd_common.types import ChaseTruth, CycleInput, FlashTruth, ImuSample, Lens, TargetTruth
-from scipy.spatial.transform import Rotation
 
 from ..config import VisionConfig
 from .pipeline import VisionPipeline
@@ -112,6 +113,10 @@ def place_chase(
     return x, q_c, q_t
 
 
+def _rms(values: list[float]) -> float:
+    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
+
+
 def measure_errors(
     camera: str = "broadcast",
     trials: int = 200,
@@ -155,13 +160,12 @@ def measure_errors(
             eatt.extend(err)
             n_gross += bool(np.linalg.norm(err) > 10.0)
         paper = PAPER.get(int(round(range_m)), (float("nan"),) * 3)
-        rms = (lambda a: float(np.sqrt(np.mean(np.square(a)))) if len(a) else float("nan"))
         rows.append(
             {
                 "range_m": float(range_m),
-                "x_sigma_m": rms(ex),
-                "yz_sigma_m": rms(eyz),
-                "attitude_sigma_deg": rms(eatt),
+                "x_sigma_m": _rms(ex),
+                "yz_sigma_m": _rms(eyz),
+                "attitude_sigma_deg": _rms(eatt),
                 "valid_fraction": n_valid / trials,
                 "paper_x_sigma_m": paper[0],
                 "paper_yz_sigma_m": paper[1],

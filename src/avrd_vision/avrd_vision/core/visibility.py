@@ -13,6 +13,7 @@ Each test is vectorised over the lamps; the first failing test names the reason.
 from __future__ import annotations
 
 import numpy as np
+
 from avrd_common.geometry import Geometry
 from avrd_common.quaternion import dcm
 

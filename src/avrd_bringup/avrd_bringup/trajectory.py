@@ -1,0 +1,223 @@
+"""Per-cycle trajectory of one docking run, in the campaign's ``traj/<run_id>.npz`` format.
+
+One row per decision cycle k = 0..N-1 (DOCK, 400), sampled at the cycle's measurement epoch (the 4th flash,
+t₀ + 3/30 s, where ATITUD/MPROVE measure and the position filter's estimate is stamped):
+
+====================  ==========  ==================================================================
+key                   shape       meaning
+====================  ==========  ==================================================================
+t                     (N,)        s, the measurement epoch
+chase_pos, chase_vel  (N, 3)      chase truth, primary frame, m and m/s
+chase_q, target_q     (N, 4)      truth attitudes relative to primary, x, y, z, w (scalar last)
+est_pos               (N, 3)      position filter estimate (INCORP/PROPES) at the epoch, m
+est_pos_cov           (N, 3, 3)   its position block, m²
+meas_valid            (N,)        bool: the image interpretation produced a valid measurement
+fuel_used             (N,)        kg burnt before the epoch
+firing                (N, 14)     s, the durations of thruster command k (0 = off)
+tip_range             (N,)        m, distance between the docking fixture tips (RunStatus.range)
+outcome, profile,     ()          scalars: str, str, str, float, int
+axis, rate_deg_h, seed
+====================  ==========  ==================================================================
+
+Two sources give the same arrays: :func:`from_history` (``pipeline.run_pure(..., record=True)``) and
+:func:`from_bag` (the graph's MCAP, decoded with :func:`avrd_bringup.bagread.read_bag`).
+
+Choices (the seed report has no such file; these keep both engines bit-comparable):
+
+* ``fuel_used[k]`` is ``mass[0] − mass[k]`` from the chase truth at the epoch (cycle 0 flashes before any
+  command, so ``mass[0]`` is the initial mass). The graph's ``ChaseState.fuel_used`` is taken at the command
+  change (t₀ + 22/30 s) instead, 19/30 s later, with the previous command still firing.
+* ``tip_range[k]`` is RunStatus.range's quantity, |chase tip − target tip| with tip = position + A(q)ᵀ·tip_body
+  (geometry.CHASE_DOCKING_TIP / TARGET_DOCKING_TIP), computed from the epoch truth rather than read from the
+  status message, which the sim stamps at the command change.
+* Cycles: the pure pipeline records a cycle only when the truth had no outcome after ``begin_cycle``; the graph
+  publishes that terminal cycle's truth anyway. :func:`from_bag` drops it (final sim time before the cycle's
+  command change, or a time limit reached exactly there) so both engines give the same N. A missing message of
+  a kept cycle (an aborted graph run) gives NaN estimates, ``meas_valid`` False and zero firing.
+"""
+from __future__ import annotations
+
+import os
+import pathlib
+import tempfile
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from avrd_common import constants as c
+from avrd_common import geometry as geo
+from avrd_common import topics as tp
+from scipy.spatial.transform import Rotation
+
+ARRAY_KEYS: dict[str, tuple[int, ...]] = {
+    "t": (),
+    "chase_pos": (3,),
+    "chase_vel": (3,),
+    "chase_q": (4,),
+    "target_q": (4,),
+    "est_pos": (3,),
+    "est_pos_cov": (3, 3),
+    "meas_valid": (),
+    "fuel_used": (),
+    "firing": (14,),
+    "tip_range": (),
+}
+"""Per-cycle arrays and the shape of one row (the array is ``(N, *shape)``)."""
+
+SCALAR_KEYS = ("outcome", "profile", "axis", "rate_deg_h", "seed")
+BAG_TOPICS = {tp.CHASE_TRUTH, tp.TARGET_TRUTH, tp.POSITION_ESTIMATE, tp.MEASUREMENT, tp.THRUSTER_COMMAND,
+              tp.RUN_STATUS}
+EPOCH_TO_COMMAND_S = c.COMMAND_OFFSET - c.MEASUREMENT_OFFSET
+_TOL = 1e-6  # s; header stamps are integer nanoseconds
+
+
+def tip_range(chase_pos: np.ndarray, chase_q: np.ndarray, target_q: np.ndarray) -> np.ndarray:
+    """|chase tip − target tip| per row (the sim's RunStatus.range), vectorised over (N, ·) arrays."""
+    chase_pos = np.asarray(chase_pos, dtype=float).reshape(-1, 3)
+    if len(chase_pos) == 0:
+        return np.zeros(0)
+    tip_c = chase_pos + Rotation.from_quat(np.asarray(chase_q, dtype=float).reshape(-1, 4)).apply(
+        geo.CHASE_DOCKING_TIP)
+    tip_t = Rotation.from_quat(np.asarray(target_q, dtype=float).reshape(-1, 4)).apply(geo.TARGET_DOCKING_TIP)
+    return np.linalg.norm(tip_c - tip_t, axis=1)
+
+
+def _meta(meta: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    missing = [k for k in SCALAR_KEYS if k not in meta]
+    if missing:
+        raise ValueError(f"trajectory metadata misses {missing}")
+    return {
+        "outcome": np.array(str(meta["outcome"] or "")),
+        "profile": np.array(str(meta["profile"])),
+        "axis": np.array(str(meta["axis"])),
+        "rate_deg_h": np.array(float(meta["rate_deg_h"])),
+        "seed": np.array(int(meta["seed"]), dtype=np.int64),
+    }
+
+
+def _finish(rows: dict[str, np.ndarray], meta: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    mass = rows.pop("mass")
+    rows["fuel_used"] = (mass[0] - mass) if len(mass) else np.zeros(0)
+    rows["tip_range"] = tip_range(rows["chase_pos"], rows["chase_q"], rows["target_q"])
+    rows.update(_meta(meta))
+    return rows
+
+
+def _allocate(n: int) -> dict[str, np.ndarray]:
+    rows = {k: np.full((n, *shape), np.nan) for k, shape in ARRAY_KEYS.items()
+            if k not in ("meas_valid", "fuel_used", "tip_range", "firing")}
+    rows["meas_valid"] = np.zeros(n, dtype=bool)
+    rows["firing"] = np.zeros((n, 14))
+    rows["mass"] = np.full(n, np.nan)
+    return rows
+
+
+def from_history(history: Sequence[Mapping[str, Any]], meta: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """Arrays from ``run_pure(record=True)["history"]`` (entries with truth, meas, pos, cmd)."""
+    rows = _allocate(len(history))
+    for k, h in enumerate(history):
+        chase, target = h["truth"].chase, h["truth"].target
+        rows["t"][k] = chase.t
+        rows["chase_pos"][k] = chase.position
+        rows["chase_vel"][k] = chase.velocity
+        rows["chase_q"][k] = chase.attitude
+        rows["target_q"][k] = target.attitude
+        rows["mass"][k] = chase.mass
+        meas, pos, cmd = h.get("meas"), h.get("pos"), h.get("cmd")
+        rows["meas_valid"][k] = bool(meas is not None and meas.valid)
+        if pos is not None:
+            rows["est_pos"][k] = np.asarray(pos.state, dtype=float)[:3]
+            rows["est_pos_cov"][k] = np.asarray(pos.cov, dtype=float)[:3, :3]
+        if cmd is not None:
+            rows["firing"][k] = np.asarray(cmd.durations, dtype=float)
+    return _finish(rows, meta)
+
+
+def _sec(stamp) -> float:
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+def _by_cycle(messages: list) -> dict[int, Any]:
+    out: dict[int, Any] = {}
+    for _t, m in messages:
+        out.setdefault(int(m.cycle), m)  # the lockstep publishes once per cycle; keep the first
+    return out
+
+
+def _kept_cycles(chase: dict[int, Any], statuses: list) -> list[int]:
+    cycles = sorted(chase)
+    final = next((m for _t, m in reversed(statuses) if m.state != "running"), None)
+    if cycles and final is not None:
+        last = cycles[-1]
+        command_change = _sec(chase[last].header.stamp) + EPOCH_TO_COMMAND_S
+        end = float(final.sim_time)
+        if end < command_change - _TOL or (final.outcome == "time_limit" and end <= command_change + _TOL):
+            cycles.pop()
+    return cycles
+
+
+def from_bag(bag_dir: pathlib.Path | str, meta: Mapping[str, Any], bag: dict[str, list] | None = None
+             ) -> dict[str, np.ndarray]:
+    """Arrays from a graph run's bag (``bag``: an already decoded ``read_bag`` result, to avoid reading twice)."""
+    if bag is None:
+        from .bagread import read_bag
+
+        bag = read_bag(bag_dir, topics=BAG_TOPICS)
+    chase = _by_cycle(bag.get(tp.CHASE_TRUTH, []))
+    target = _by_cycle(bag.get(tp.TARGET_TRUTH, []))
+    meas = _by_cycle(bag.get(tp.MEASUREMENT, []))
+    pos = _by_cycle(bag.get(tp.POSITION_ESTIMATE, []))
+    cmd = _by_cycle(bag.get(tp.THRUSTER_COMMAND, []))
+    cycles = [k for k in _kept_cycles(chase, bag.get(tp.RUN_STATUS, [])) if k in target]
+    rows = _allocate(len(cycles))
+    for i, k in enumerate(cycles):
+        ch, tg = chase[k], target[k]
+        rows["t"][i] = _sec(ch.header.stamp)
+        rows["chase_pos"][i] = (ch.position.x, ch.position.y, ch.position.z)
+        rows["chase_vel"][i] = (ch.velocity.x, ch.velocity.y, ch.velocity.z)
+        rows["chase_q"][i] = (ch.attitude.x, ch.attitude.y, ch.attitude.z, ch.attitude.w)
+        rows["target_q"][i] = (tg.attitude.x, tg.attitude.y, tg.attitude.z, tg.attitude.w)
+        rows["mass"][i] = ch.mass
+        if k in meas:
+            rows["meas_valid"][i] = bool(meas[k].valid)
+        if k in pos:
+            rows["est_pos"][i] = np.asarray(pos[k].state, dtype=float)[:3]
+            rows["est_pos_cov"][i] = np.asarray(pos[k].covariance, dtype=float).reshape(6, 6)[:3, :3]
+        if k in cmd:
+            rows["firing"][i] = np.asarray(cmd[k].durations, dtype=float)
+    return _finish(rows, meta)
+
+
+def save(path: pathlib.Path | str, traj: Mapping[str, np.ndarray]) -> pathlib.Path:
+    """``savez_compressed`` to ``path`` atomically (a crash never leaves a half-written file under that name)."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".npz", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez_compressed(fh, **traj)
+        os.replace(tmp, path)
+    except BaseException:
+        pathlib.Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load(path: pathlib.Path | str) -> dict[str, Any]:
+    """The arrays back, scalars as Python values (no pickle needed: every array is numeric, bool or str)."""
+    with np.load(path, allow_pickle=False) as z:
+        out: dict[str, Any] = {k: z[k] for k in z.files}
+    for k in SCALAR_KEYS:
+        if k in out:
+            out[k] = out[k].item()
+    return out
+
+
+def check(traj: Mapping[str, Any]) -> list[str]:
+    """Problems with a trajectory's keys and shapes (empty when it follows the format)."""
+    problems = [f"missing {k}" for k in (*ARRAY_KEYS, *SCALAR_KEYS) if k not in traj]
+    n = len(traj["t"]) if "t" in traj else 0
+    for k, shape in ARRAY_KEYS.items():
+        if k in traj and np.shape(traj[k]) != (n, *shape):
+            problems.append(f"{k}: shape {np.shape(traj[k])}, expected {(n, *shape)}")
+    return problems

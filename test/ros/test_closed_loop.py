@@ -1,0 +1,46 @@
+"""Paper guidance closes the loop through vision and both filters (single process, one executor)."""
+from __future__ import annotations
+
+import pytest
+from avrd_common import topics as tp
+
+try:
+    from avrd_bringup.bagread import read_bag
+except ImportError:
+    read_bag = None
+
+pytestmark = pytest.mark.ros
+
+
+def test_paper_guidance_docks_with_a_still_target_from_50_m(tmp_path):
+    from avrd_bringup import runner, scenario
+
+    sc = scenario.load("nominal", ["target.tumble_rate_deg_h=0", "chase.initial_position_m=[-50, 0, 0]",
+                                   "chase.initial_position_sigma_m=[2, 2, 2]", "run.time_limit_s=300"], seed=5)
+    assert sc.guidance_mode == "paper"
+    result = runner.run(sc, mode="single", bag_dir=tmp_path / "bag")
+    assert result["outcome"] == "docked", result
+    assert result["closing_speed_mps"] < 0.3 and result["lateral_miss_m"] < 0.4
+    bag = read_bag(tmp_path / "bag", topics={tp.POSITION_ESTIMATE, tp.ATTITUDE_ESTIMATE, tp.MEASUREMENT})
+    used = [m.measurement_used for _, m in bag[tp.POSITION_ESTIMATE]]
+    assert sum(used) > 0.8 * len(used), "the position filter took most measurements"
+
+
+def test_guidance_answers_every_cycle_when_no_measurement_is_valid(tmp_path):
+    """Docking face turned away (yaw 0: the aid faces +x, the chase is at -x): every measurement is invalid,
+    the filters dead-reckon, and guidance still answers each cycle — the run ends on its time limit."""
+    from avrd_bringup import runner, scenario
+
+    sc = scenario.load("nominal", ["target.initial_ypr_deg=[0, 0, 0]", "target.tumble_rate_deg_h=0",
+                                   "run.time_limit_s=40"], seed=2)
+    result = runner.run(sc, mode="single", bag_dir=tmp_path / "bag")
+    assert result["outcome"] == "time_limit", result
+    bag = read_bag(tmp_path / "bag")
+    meas = [m for _, m in bag[tp.MEASUREMENT]]
+    cmds = [m for _, m in bag[tp.THRUSTER_COMMAND]]
+    assert meas and not any(m.valid for m in meas)
+    assert all(m.reason for m in meas), "every invalid measurement says why"
+    assert [c.cycle for c in cmds] == [m.cycle for m in meas], "one command per cycle"
+    pos = [m for _, m in bag[tp.POSITION_ESTIMATE]]
+    var = [m.covariance[0] for m in pos]
+    assert all(b >= a for a, b in zip(var, var[1:])), "dead reckoning: the variance only grows"
