@@ -95,8 +95,15 @@ def print_summary(r: dict[str, Any]) -> None:
 
 
 def cmd_scenarios(args) -> int:
-    from .scenario import available, load
+    from .scenario import Scenario, available, load
 
+    if args.reference:
+        from avrd_common.schema import field_docs
+
+        print("| key | default | meaning |\n|---|---|---|")
+        for name, doc, default in field_docs(Scenario):
+            print(f"| `{name}` | `{json.dumps(default)}` | {doc} |")
+        return 0
     for name in available():
         s = load(name)
         print(f"{name:20s} profile={s.profile} axis={s.target.tumble_axis} rate={s.target.tumble_rate_deg_h} deg/h")
@@ -125,7 +132,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bag", default=None, help="bag directory to write (must not exist; default bags/<name>-...)")
     p.add_argument("--json", action="store_true", help="print one JSON object on the last line")
     p.set_defaults(func=cmd_run)
-    p = sub.add_parser("scenarios", help="list the scenario files")
+    p = sub.add_parser("scenarios", help="list the scenario files (--reference: every key, as a markdown table)")
+    p.add_argument("--reference", action="store_true")
     p.set_defaults(func=cmd_scenarios)
     p = sub.add_parser("bench", help="real-time factor single/multi/pure, wall time per cycle by stage")
     _add_scenario_args(p)

@@ -173,6 +173,8 @@ def trajectory_figure(panels: Sequence[tuple[Mapping[str, Any], Trajectory]], ti
                     tip = docking_tip_path(traj.target_q)
                     tip[~mask] = np.nan
                     ax.plot(tip[:, 0], tip[:, 1], tip[:, 2], color="tab:orange", lw=0.9, label="docking port")
+                    if np.all(np.isfinite(tip[last])):
+                        ax.scatter(*tip[last], color="tab:orange", s=10)
             else:
                 ax.text2D(0.5, 0.5, "never within 60 m", transform=ax.transAxes, ha="center")
         q_final = traj.target_q[-1] if traj.target_q is not None else None
@@ -230,9 +232,13 @@ def time_history_figure(row: Mapping[str, Any], traj: Trajectory, path: pathlib.
     if traj.firing is not None:
         im = ax.imshow(traj.firing.T, aspect="auto", interpolation="nearest", cmap="viridis", origin="lower",
                        extent=(t[0], t[-1], 0.5, N_THRUSTERS + 0.5))
-        fig.colorbar(im, ax=ax, label="duration (s)", pad=0.01)
-    ax.set(ylabel="thruster", xlabel="time (s)", title="firing matrix (14 × N)")
-    for ax in axes:
+        # an inset colour bar keeps this panel as wide as the others (shared time axis)
+        bar = fig.colorbar(im, cax=ax.inset_axes((0.80, 1.03, 0.2, 0.06)), orientation="horizontal")
+        bar.ax.xaxis.set_ticks_position("top")
+        bar.ax.tick_params(labelsize=7, pad=1)
+    ax.set(ylabel="thruster", xlabel="time (s)")
+    ax.set_title("firing matrix (14 × N), colour = duration (s)", loc="left")
+    for ax in axes[:4]:
         shade(ax)
         ax.grid(alpha=0.3)
     missing = [n for n in ("tip_range", "est_pos", "est_pos_cov", "meas_valid", "fuel_used", "firing")
@@ -251,13 +257,16 @@ def summary_figure(summary: Sequence[Mapping[str, Any]], paper: Mapping[tuple[st
     ax_s, ax_f, ax_t = fig.subplots(1, 3)
     pooled = [s for s in summary if s["axis"] == "all"]
     profiles = sorted({s["profile"] for s in pooled} | {k[0] for k in paper})
-    for p in profiles:
+    rates = [s["rate_deg_h"] for s in pooled] + [k[1] for k in paper]
+    dodge = 0.01 * (max(rates) - min(rates) if rates else 0.0)  # side by side, so error bars do not overlap
+    for i, p in enumerate(profiles):
         colour = PROFILE_COLOURS.get(p, None)
         label = PROFILE_LABEL.get(p, p)
+        shift = (i - (len(profiles) - 1) / 2.0) * dodge
         cells = sorted((s for s in pooled if s["profile"] == p), key=lambda s: s["rate_deg_h"])
         sr = [s for s in cells if s["success_rate"] is not None]
         if sr:
-            x = np.array([s["rate_deg_h"] for s in sr])
+            x = np.array([s["rate_deg_h"] for s in sr]) + shift
             y = np.array([s["success_rate"] for s in sr])
             err = np.array([y - [s["success_lo"] for s in sr], [s["success_hi"] for s in sr] - y])
             ax_s.errorbar(x, 100 * y, yerr=100 * err, marker="o", capsize=4, color=colour, label=f"ours {label}")
@@ -265,7 +274,7 @@ def summary_figure(summary: Sequence[Mapping[str, Any]], paper: Mapping[tuple[st
             unit = "kg" if key == "fuel" else "s"
             med = [s for s in cells if s[f"{key}_median_{unit}"] is not None]
             if med:
-                x = np.array([s["rate_deg_h"] for s in med])
+                x = np.array([s["rate_deg_h"] for s in med]) + shift
                 y = np.array([s[f"{key}_median_{unit}"] for s in med])
                 err = np.array([y - [s[f"{key}_p25_{unit}"] for s in med], [s[f"{key}_p75_{unit}"] for s in med] - y])
                 ax.errorbar(x, y, yerr=err, marker="o", capsize=4, color=colour, label=f"ours {label} (docked)")
@@ -283,12 +292,16 @@ def summary_figure(summary: Sequence[Mapping[str, Any]], paper: Mapping[tuple[st
              title="docked / completed runs, 95 % Wilson")
     ax_f.set(xlabel="tumble rate (deg/h)", ylabel="fuel (kg)", title="median fuel (IQR), Table IV-2")
     ax_t.set(xlabel="tumble rate (deg/h)", ylabel="time (s)", title="median time of flight (IQR), Table IV-2")
+    handles: dict[str, Any] = {}
     for ax in (ax_s, ax_f, ax_t):
         ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
-    fig.suptitle("Campaign summary vs MCR-84-502 Table IV-2 (∞ = no chance of docking in 280 s)")
-    fig.tight_layout()
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(lab.replace(" (docked)", ""), h)
+    if handles:  # one legend under the panels, so no data is hidden
+        fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=min(len(handles), 6), fontsize=8)
+    fig.suptitle("Campaign summary vs MCR-84-502 Table IV-2 (∞ = no chance of docking in 280 s; "
+                 "ours: docked runs, bars = IQR)")
+    fig.tight_layout(rect=(0.0, 0.08, 1.0, 1.0))
     fig.savefig(path, dpi=DPI)
     return path
 

@@ -16,6 +16,7 @@ from avrd_estimation.stages import make_attitude_filter, make_position_filter
 from avrd_guidance.stages import make_guidance
 from avrd_sim.stage import make_truth
 from avrd_vision.node import make_vision
+from avrd_vision.prior import prior_from_estimate
 
 from .scenario import Scenario
 
@@ -30,6 +31,7 @@ def run_pure(scenario: Scenario, record: bool = False) -> dict[str, Any]:
     wall: dict[str, float] = defaultdict(float)
     history: list[dict[str, Any]] = []
     prev_cmd = None
+    att = None
     t_start = time.perf_counter()
     while True:
         t0 = time.perf_counter()
@@ -38,6 +40,8 @@ def run_pure(scenario: Scenario, record: bool = False) -> dict[str, Any]:
         wall["sim"] += t1 - t0
         if truth.outcome is not None:
             break
+        if att is not None:  # as the vision node does: estimate k-1 is the pose prior of cycle k
+            vision.set_attitude_prior(att.t, prior_from_estimate(att))
         meas, _ = vision.process(ci)
         t2 = time.perf_counter()
         wall["vision"] += t2 - t1

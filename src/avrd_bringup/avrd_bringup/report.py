@@ -76,7 +76,11 @@ def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
     ``centre = (p̂ + z²/2n) / (1 + z²/n)``, ``half = z / (1 + z²/n) · sqrt(p̂(1 − p̂)/n + z²/4n²)``.
     Raises ValueError for k < 0, k > n or a non-positive z; n = 0 gives (0.0, 1.0).
     """
-    if isinstance(k, bool) or isinstance(n, bool) or int(k) != k or int(n) != n:
+    try:
+        integral = not isinstance(k, bool) and not isinstance(n, bool) and int(k) == k and int(n) == n
+    except (TypeError, ValueError, OverflowError):
+        integral = False
+    if not integral:
         raise ValueError(f"wilson_interval needs integer counts, got k={k!r}, n={n!r}")
     k, n = int(k), int(n)
     if n < 0 or k < 0 or k > n:
@@ -428,6 +432,10 @@ def _section_table_iv2(summary: list[dict[str, Any]]) -> list[str]:
              "run not docked within 280 s counted as ∞ (how the paper's ∞ entries arise). Success: docked / "
              "completed runs, 95 % Wilson interval. Misalignment: median over docked runs. Failed/timeout: software "
              "failures, not in the rates.", ""]
+    others = sorted({s["axis"] for s in summary if s["axis"] not in (POOLED, "pitch", "yaw")})
+    if others:
+        lines += [f"Note: Table IV-2 is for pitch or yaw tumble; the pooled rows below also hold runs about "
+                  f"{', '.join(others)} (see the per-axis table).", ""]
     pooled = {(s["profile"], s["rate_deg_h"]): s for s in summary if s["axis"] == POOLED}
     keys = sorted(set(pooled) | set(PAPER_TABLE_IV2), key=lambda k: (_profile_key(k[0]), k[1]))
     header = ["system", "rate (deg/h)", "paper time (s)", "ours time (s)", "paper fuel (kg)", "ours fuel (kg)",

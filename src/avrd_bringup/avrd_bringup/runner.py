@@ -63,7 +63,7 @@ def expected_graph(sc: dict[str, Any]) -> dict[str, list[int]]:
         tp.RUN_STATUS: [1, 1],
     }
     if att:
-        graph[tp.ATTITUDE_ESTIMATE] = [1, 2 + g]
+        graph[tp.ATTITUDE_ESTIMATE] = [1, 3 + g]  # + vision (pose prior)
     return graph
 
 

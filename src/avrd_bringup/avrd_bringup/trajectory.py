@@ -44,10 +44,11 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
+
 from avrd_common import constants as c
 from avrd_common import geometry as geo
 from avrd_common import topics as tp
-from scipy.spatial.transform import Rotation
 
 ARRAY_KEYS: dict[str, tuple[int, ...]] = {
     "t": (),

@@ -117,7 +117,7 @@ def integrate_body_rate(q: ArrayLike, omega_body: ArrayLike, dt: float) -> Vec:
     """Exact attitude update for a constant body rate over dt: ``q ⊙ exp(½ ω dt)``."""
     w = np.asarray(omega_body, dtype=float)
     angle = np.linalg.norm(w) * dt
-    if angle < 1e-15:
+    if abs(angle) < 1e-15:
         dq = IDENTITY.copy()
     else:
         axis = w / np.linalg.norm(w)

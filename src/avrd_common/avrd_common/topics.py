@@ -53,7 +53,7 @@ GRAPH: tuple[Topic, ...] = (
     Topic(CAMERA_INFO, "sensor_msgs/msg/CameraInfo", VISION, (RECORDER,), "with each image"),
     Topic(POSITION_ESTIMATE, "avrd_msgs/msg/PositionEstimate", POSITION, (GUIDANCE, SIM, RECORDER),
           "each cycle, after the measurement: estimate at the epoch"),
-    Topic(ATTITUDE_ESTIMATE, "avrd_msgs/msg/AttitudeEstimate", ATTITUDE, (GUIDANCE, SIM, RECORDER),
+    Topic(ATTITUDE_ESTIMATE, "avrd_msgs/msg/AttitudeEstimate", ATTITUDE, (GUIDANCE, VISION + " (pose prior, next cycle)", SIM, RECORDER),
           "each cycle (profile phase3 only), after the measurement"),
     Topic(THRUSTER_COMMAND, "avrd_msgs/msg/ThrusterCommand", GUIDANCE, (SIM, POSITION, ATTITUDE, RECORDER),
           "each cycle, once its inputs are in: closes the lockstep cycle"),

@@ -17,12 +17,14 @@ from avrd_common.cycle_gate import CycleGate
 from avrd_common.ros_node import LOCKSTEP_QOS, node_options, run_standalone
 from avrd_common.schema import build
 from avrd_common.seeds import derive_seed
-from avrd_msgs.msg import CycleTruth, LampCentroids, NavMeasurement
+from avrd_common.profile import has_attitude_filter
+from avrd_msgs.msg import AttitudeEstimate, CycleTruth, LampCentroids, NavMeasurement
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, CompressedImage
 
 from .config import VisionConfig
 from .core.pipeline import VisionPipeline
+from .prior import prior_from_estimate
 
 
 def make_vision(scenario: dict[str, Any]) -> VisionPipeline:
@@ -39,11 +41,20 @@ class VisionNode(Node):
         self.pub_centroids = self.create_publisher(LampCentroids, tp.CENTROIDS, LOCKSTEP_QOS)
         self.pub_image = self.create_publisher(CompressedImage, tp.CAMERA_IMAGE, LOCKSTEP_QOS)
         self.pub_info = self.create_publisher(CameraInfo, tp.CAMERA_INFO, LOCKSTEP_QOS)
-        self.gate = CycleGate({"truth"}, self._process)
+        # with the attitude filter (phase3), cycle k uses estimate k-1 as the pose prior: gate on both
+        self.use_prior = has_attitude_filter(scenario.get("profile", "phase3"))
+        self.gate = CycleGate({"truth", "prior"} if self.use_prior else {"truth"}, self._process)
         self.create_subscription(CycleTruth, tp.CYCLE_TRUTH, lambda m: self.gate.put("truth", m.cycle, m), LOCKSTEP_QOS)
+        if self.use_prior:
+            self.gate.put("prior", 0, None)
+            self.create_subscription(AttitudeEstimate, tp.ATTITUDE_ESTIMATE,
+                                     lambda m: self.gate.put("prior", m.cycle + 1, m), LOCKSTEP_QOS)
 
     def _process(self, cycle: int, inputs: dict[str, Any]) -> None:
         ci = mc.cycle_from_msg(inputs["truth"])
+        if inputs.get("prior") is not None:
+            est = mc.attitude_from_msg(inputs["prior"])
+            self.pipeline.set_attitude_prior(est.t, prior_from_estimate(est))
         want_image = self.image_every > 0 and cycle % self.image_every == 0
         meas, images = self.pipeline.process(ci, keep_images=want_image)
         self.pub_meas.publish(mc.measurement_to_msg(meas))
