@@ -5,6 +5,7 @@ from types import SimpleNamespace as NS
 
 import numpy as np
 import pytest
+
 from avrd_common import constants as c
 from avrd_common import geometry as geo
 from avrd_common import topics as tp

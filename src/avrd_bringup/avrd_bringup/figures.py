@@ -214,10 +214,15 @@ def time_history_figure(row: Mapping[str, Any], traj: Trajectory, path: pathlib.
     ax.set(ylabel="tip range (m)", title="range between docking fixtures")
     ax = axes[1]
     if traj.est_pos is not None and traj.chase_pos is not None:
-        ax.plot(t, np.linalg.norm(traj.est_pos - traj.chase_pos, axis=1), color="tab:red", label="|est − true|")
+        err = np.linalg.norm(traj.est_pos - traj.chase_pos, axis=1)
+        ax.plot(t, err, color="tab:red", label="|est − true|")
         if traj.est_pos_cov is not None:
             two_sigma = 2.0 * np.sqrt(np.clip(np.trace(traj.est_pos_cov, axis1=1, axis2=2), 0.0, None))
+            ax.plot(t, two_sigma, color="tab:red", lw=0.6, ls="--")
             ax.fill_between(t, 0.0, two_sigma, color="tab:red", alpha=0.15, label="2·√trace(P)")
+        finite = err[np.isfinite(err)]
+        if finite.size and finite.min() > 0.0 and finite.max() > 20.0 * finite.min():
+            ax.set_yscale("log")  # the error spans decades between 300 m and docking
         ax.legend(fontsize=8, loc="upper right")
     ax.set(ylabel="error (m)", title="position estimate error")
     ax = axes[2]

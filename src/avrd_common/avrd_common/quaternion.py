@@ -59,12 +59,17 @@ def tmat(q: ArrayLike) -> Vec:
 
 
 def qmul(p: ArrayLike, r: ArrayLike) -> Vec:
-    """Hamilton product ``p ⊙ r``, scalar last (QMLT)."""
-    p = np.asarray(p, dtype=float)
-    r = np.asarray(r, dtype=float)
-    pv, pw = p[:3], p[3]
-    rv, rw = r[:3], r[3]
-    return np.concatenate([pw * rv + rw * pv + np.cross(pv, rv), [pw * rw - pv @ rv]])
+    """Hamilton product ``p ⊙ r``, scalar last (QMLT). Written out in scalars: it is on every hot path."""
+    p1, p2, p3, p4 = (float(x) for x in np.asarray(p, dtype=float).reshape(4))
+    r1, r2, r3, r4 = (float(x) for x in np.asarray(r, dtype=float).reshape(4))
+    return np.array(
+        [
+            p4 * r1 + r4 * p1 + p2 * r3 - p3 * r2,
+            p4 * r2 + r4 * p2 + p3 * r1 - p1 * r3,
+            p4 * r3 + r4 * p3 + p1 * r2 - p2 * r1,
+            p4 * r4 - p1 * r1 - p2 * r2 - p3 * r3,
+        ]
+    )
 
 
 def conj(q: ArrayLike) -> Vec:
@@ -74,10 +79,19 @@ def conj(q: ArrayLike) -> Vec:
 
 
 def dcm(q: ArrayLike) -> Vec:
-    """A(q): primary→body direction-cosine matrix (DIRMAT, 901). Accepts a non-unit q as is."""
-    q = np.asarray(q, dtype=float)
-    v, w = q[:3], q[3]
-    return (w * w - v @ v) * np.eye(3) + 2.0 * np.outer(v, v) - 2.0 * w * skew(v)
+    """A(q): primary→body direction-cosine matrix (DIRMAT, 901). Accepts a non-unit q as is.
+
+    ``A = (q4² − q·q) I + 2 q qᵀ − 2 q4 [q×]``, expanded element by element (it is called ~10⁴ times a run).
+    """
+    x, y, z, w = (float(v) for v in np.asarray(q, dtype=float).reshape(4))
+    d = w * w - x * x - y * y - z * z
+    return np.array(
+        [
+            [d + 2 * x * x, 2 * (x * y + w * z), 2 * (x * z - w * y)],
+            [2 * (x * y - w * z), d + 2 * y * y, 2 * (y * z + w * x)],
+            [2 * (x * z + w * y), 2 * (y * z - w * x), d + 2 * z * z],
+        ]
+    )
 
 
 def from_dcm(a: ArrayLike) -> Vec:
