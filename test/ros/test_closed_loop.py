@@ -44,3 +44,15 @@ def test_guidance_answers_every_cycle_when_no_measurement_is_valid(tmp_path):
     pos = [m for _, m in bag[tp.POSITION_ESTIMATE]]
     var = [m.covariance[0] for m in pos]
     assert all(b >= a for a, b in zip(var, var[1:])), "dead reckoning: the variance only grows"
+
+
+def test_a_target_out_of_sight_for_too_long_ends_the_run_as_target_lost(tmp_path):
+    from avrd_bringup import pipeline, runner, scenario
+
+    sc = scenario.load("nominal", ["target.initial_ypr_deg=[0, 0, 0]", "target.tumble_rate_deg_h=0",
+                                   "run.time_limit_s=100", "run.lost_target_after_s=20"], seed=2)
+    result = runner.run(sc, mode="single", bag_dir=tmp_path / "bag")
+    assert result["outcome"] == "target_lost", result
+    assert 20 < result["sim_time_s"] < 24
+    pure = pipeline.run_pure(sc)
+    assert pure["outcome"] == "target_lost" and pure["sim_time_s"] == pytest.approx(result["sim_time_s"])

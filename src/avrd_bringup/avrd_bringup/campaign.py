@@ -621,7 +621,8 @@ def run_campaign(
     meta.update(finished=_now(), wall_time_s=wall)
     _write_json(out / CAMPAIGN, meta)
 
-    rows = done_rows + new_rows
+    order = {s.run_id: i for i, s in enumerate(specs)}
+    rows = sorted(done_rows + new_rows, key=lambda r: order.get(r["run_id"], len(order)))
     by_status = {k: sum(r.get("status") == k for r in rows) for k in ("ok", "failed", "timeout")}
     return {
         "out_dir": str(out), "results": str(results), "total": len(specs), "ran": len(new_rows),

@@ -14,6 +14,7 @@ from avrd_common import constants as c
 from avrd_common.profile import has_attitude_filter
 from avrd_estimation.stages import make_attitude_filter, make_position_filter
 from avrd_guidance.stages import make_guidance
+from avrd_sim.core.lost_target import LostTargetMonitor
 from avrd_sim.stage import make_truth
 from avrd_vision.node import make_vision
 from avrd_vision.prior import prior_from_estimate
@@ -31,6 +32,7 @@ def run_pure(scenario: Scenario, record: bool = False) -> dict[str, Any]:
     wall: dict[str, float] = defaultdict(float)
     history: list[dict[str, Any]] = []
     prev_cmd = None
+    lost = LostTargetMonitor(float(sc["run"]["lost_target_after_s"]))
     att = None
     t_start = time.perf_counter()
     while True:
@@ -44,6 +46,9 @@ def run_pure(scenario: Scenario, record: bool = False) -> dict[str, Any]:
             vision.set_attitude_prior(att.t, prior_from_estimate(att))
         meas, _ = vision.process(ci)
         t2 = time.perf_counter()
+        if lost.update(meas.t, meas.valid):  # as sim_node does, before the cycle's command is applied
+            truth.stop("target_lost")
+            break
         wall["vision"] += t2 - t1
         if pos_f is None:
             pos_f = make_position_filter(sc, meas.t)

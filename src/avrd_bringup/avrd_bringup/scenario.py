@@ -34,6 +34,10 @@ class RunConfig:
     docking_radius_m: float = field(default=0.4, metadata={"min": 0.01, "doc": "DOKRAD: fixture tips this close = docked"})
     node_timeout_s: float = field(default=5.0, metadata={"min": 0.1, "doc": "wall time a node may take to answer a cycle"})
     discovery_timeout_s: float = field(default=30.0, metadata={"min": 1.0, "doc": "wall time allowed for the graph to match"})
+    lost_target_after_s: float = field(
+        default=400.0,
+        metadata={"min": 0.0, "doc": "end as target_lost after this long (sim s) without a valid measurement (0: never)"},
+    )
     image_every_cycles: int = field(default=10, metadata={"min": 0, "doc": "record a camera image every N cycles (0: never)"})
 
 

@@ -33,6 +33,7 @@ from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import Marker, MarkerArray
 
 from . import viz
+from .core.lost_target import LostTargetMonitor
 from .stage import make_truth
 
 
@@ -47,6 +48,8 @@ class SimNode(Node):
         self.oracle = scenario.get("guidance_mode") == "oracle"
         self.attitude_filter = has_attitude_filter(scenario.get("profile", "phase3"))
         self.truth = make_truth(scenario)
+        self.lost = LostTargetMonitor(float(run.get("lost_target_after_s", 0.0)))
+        self._lost_at_cycle = -1
         self.geometry = geo.Geometry()
         q = LOCKSTEP_QOS
         self.pub_clock = self.create_publisher(Clock, tp.CLOCK, 10)
@@ -110,6 +113,9 @@ class SimNode(Node):
         return tp.GUIDANCE
 
     def _saw(self, key: str, msg) -> None:
+        if key == "measurement" and msg.cycle > self.seen[key] and self.lost.update(mc.seconds(msg.header.stamp),
+                                                                                   msg.valid):
+            self._lost_at_cycle = int(msg.cycle)
         self.seen[key] = max(self.seen[key], int(msg.cycle))
 
     def _start_cycle(self) -> None:
@@ -126,6 +132,10 @@ class SimNode(Node):
         if self.state != "waiting" or msg.cycle != self.cycle:
             return
         self.wall_per_cycle.append(time.monotonic() - self._since)
+        if 0 <= self._lost_at_cycle <= self.cycle:
+            self.truth.stop("target_lost")
+            self._finish()
+            return
         self.truth.end_cycle(mc.command_from_msg(msg))
         if self.truth.outcome is not None:
             self._finish()

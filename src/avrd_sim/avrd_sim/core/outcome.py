@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from avrd_common import quaternion as qt
 
 Vec = NDArray[np.float64]
-OutcomeKind = Literal["docked", "crashed", "fuel_exhausted", "time_limit"]
+OutcomeKind = Literal["docked", "crashed", "fuel_exhausted", "time_limit", "target_lost"]
 
 CRASH_TOLERANCE = 1e-3
 """Bodies closer than 1 mm count as touching."""

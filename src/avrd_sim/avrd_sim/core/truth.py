@@ -230,6 +230,11 @@ class TruthModel:
             return None
         return detect(y[0:3], y[9:13], y[14:18], self._geometry, self._docking_radius)
 
+    def stop(self, kind: str) -> None:
+        """End the run from outside the truth (``target_lost``: the camera has not seen the aid for too long)."""
+        if self.outcome is None:
+            self._finish(kind)
+
     def _finish(self, kind: str) -> None:
         m = self._metrics()
         self.outcome = Outcome(kind=kind, t=self._t, closing_speed_mps=m.closing_speed_mps,  # type: ignore[arg-type]
