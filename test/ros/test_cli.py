@@ -50,3 +50,27 @@ def test_run_json_last_line(tmp_path):
     for key in ("outcome", "sim_time_s", "fuel_used_kg", "misalignment_deg", "closing_speed_mps", "bag", "wall_time_s"):
         assert key in out
     assert out["outcome"] == "docked" and out["bag"].startswith(str(tmp_path / "bags"))
+
+
+def test_ctrl_c_closes_the_bag(tmp_path):
+    """SIGINT in the middle of a run: the runner stops, says so, and the bag is complete and readable."""
+    import signal
+    import time
+
+    from avrd_bringup.bagread import read_bag
+
+    env = dict(os.environ, AVRD_ROOT=str(tmp_path))
+    p = subprocess.Popen([sys.executable, "-m", "avrd_bringup.cli", "run", "--json", "--bag", str(tmp_path / "bag"),
+                          "--set", "run.time_limit_s=5000"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    deadline = time.monotonic() + 60
+    while not list((tmp_path / "bag").glob("*.mcap")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    time.sleep(1.5)
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    result = json.loads(out.strip().splitlines()[-1])
+    assert result["outcome"] == "aborted" and "interrupted" in result["detail"], (result, err[-500:])
+    bag = read_bag(tmp_path / "bag")
+    assert bag["/avrd/run/status"][-1][1].state == "aborted"
+    assert (tmp_path / "bag" / "metadata.yaml").exists()

@@ -35,6 +35,9 @@ def measure(scenario) -> dict[str, Any]:
                 "graph_over_pure": loop / pure["wall_time_s"],
                 "same_fuel_as_pure": abs(r["fuel_used_kg"] - pure["fuel_used_kg"]) < 1e-6,
             }
+    from .campaign import throughput
+
+    out["campaign"] = throughput(runs=4, workers=2)
     return out
 
 
@@ -52,6 +55,11 @@ def print_table(m: dict[str, Any]) -> None:
     print("pure-core wall time per cycle by stage (ms): "
           + ", ".join(f"{k} {v:.2f}" for k, v in p["per_cycle_ms"].items()))
     print("targets: RTF ≥ 100 single, ≥ 60 multi; graph ≤ 2.0 × pure")
+    c = m.get("campaign")
+    if c:
+        print("campaign throughput (graph engine, short_oracle runs, 2 workers): "
+              + ", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}" for k, v in c.items()
+                          if not isinstance(v, (dict, list))))
 
 
 def main(args) -> int:

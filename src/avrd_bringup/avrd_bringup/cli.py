@@ -122,6 +122,24 @@ def _analysis(name: str, args) -> int:
     return getattr(analysis, name)(args)
 
 
+def _campaign(args) -> int:
+    from .campaign import main as campaign_main
+
+    return campaign_main(args)
+
+
+def _report(args) -> int:
+    from .report import build_report
+
+    try:
+        path = build_report(pathlib.Path(args.dir))
+    except ValueError as exc:
+        print(f"avrd: bad input: {exc}", file=sys.stderr)
+        return 2
+    print(path)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="avrd", description="Autonomous video rendezvous and docking (MCR-84-502).")
     sub = ap.add_subparsers(dest="command", required=True)
@@ -160,6 +178,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="graph: the ROS graph in one process (recorded to a temporary bag); pure: the cores only")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=lambda a: _analysis("cmd_batch", a))
+    p = sub.add_parser("campaign", help="Monte Carlo campaign over profiles x rates x axes x seeds, on Dask")
+    from .campaign import add_arguments
+
+    add_arguments(p)
+    p.set_defaults(func=_campaign)
+    p = sub.add_parser("report", help="markdown report with PNG figures from a campaign directory")
+    p.add_argument("dir", help="campaign output directory (holds results.jsonl)")
+    p.set_defaults(func=_report)
     p = sub.add_parser("test", help="the whole test suite (handled by the ./avrd script: pytest)")
     return ap
 

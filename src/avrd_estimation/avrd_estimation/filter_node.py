@@ -41,5 +41,7 @@ class FilterNode(Node):
             self.stage.on_command(mc.command_from_msg(inputs["cmd"]), meas.t)
         estimate = self.stage.on_measurement(meas)
         if estimate.reason and not estimate.measurement_used and meas.valid:
-            self.get_logger().debug(f"cycle {cycle}: measurement not used: {estimate.reason}")
+            # refused input (gate, NaN, non-unit quaternion, bad covariance, stamp): say why, counted in the estimate
+            self.get_logger().warn(f"cycle {cycle}: measurement not used: {estimate.reason} "
+                                   f"({estimate.rejected_total} refused so far)", throttle_duration_sec=5.0)
         self.pub.publish(self._to_msg(estimate))

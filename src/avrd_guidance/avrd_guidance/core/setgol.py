@@ -106,11 +106,13 @@ def set_goal(
     config: GuidanceConfig,
     anticipate: bool = True,
     rate_body: np.ndarray | None = None,
+    misalign_margin: bool = True,
 ) -> Goal:
     """SETGOL: the goal for the chase CoM (primary frame) from the estimates.
 
     ``anticipate=False`` (phase 2, the oracle) uses the present target attitude (t_a = 0). ``rate_body``
     (the oracle's true target body rate) replaces I⁻¹ A_t L for the goal velocity when t_a = 0.
+    ``misalign_margin=False`` (phase 2) adds no misalignment allowance: the goal is the port itself.
     """
     chase_pos = np.asarray(chase_pos, dtype=float)
     inv_i = 1.0 / np.asarray(config.target_inertia_diag, dtype=float)
@@ -122,7 +124,7 @@ def set_goal(
     tip = a_t.T @ np.asarray(h_dt, dtype=float)
     sig = sigma_margin(pos_cov, rng, config)
     mu = misalignment_deg(a_c, axis)
-    allow = misalignment_allowance(mu, config)
+    allow = misalignment_allowance(mu, config) if misalign_margin else 0.0
     standoff = config.standoff_extra_m + sig + allow
     position = tip + axis * (float(np.linalg.norm(h_dc)) + standoff)
     w_body = target_body_rate(q_pred, l_primary, inv_i) if rate_body is None or t_a > 0.0 else rate_body

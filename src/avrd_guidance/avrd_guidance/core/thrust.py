@@ -62,7 +62,8 @@ def plan(
         errors = rpy_errors(k.chase_pos, a_c, a_t, h_dt)
     rates = rpy_error_rates(pos_state, k.q_c, k.w_c_body, k.q_t, k.w_t_body, h_dt)
 
-    goal = set_goal(k.chase_pos, a_c, k.q_t, k.l_t, k.pos_cov, h_dt, h_dc, config, anticipate, rate_body=k.w_t_body)
+    goal = set_goal(k.chase_pos, a_c, k.q_t, k.l_t, k.pos_cov, h_dt, h_dc, config, anticipate, rate_body=k.w_t_body,
+                    misalign_margin=profile == "phase3")
     mod = modify_goal(k.chase_pos, goal.position, config.safe_radius_m, config.detour_step_deg)
     goal_pos, goal_vel = mod.goal, (np.zeros(3) if mod.modified else goal.velocity)
 
