@@ -35,6 +35,8 @@ def measure(scenario) -> dict[str, Any]:
                 "graph_over_pure": loop / pure["wall_time_s"],
                 "same_fuel_as_pure": abs(r["fuel_used_kg"] - pure["fuel_used_kg"]) < 1e-6,
             }
+            if "busy_per_cycle_ms_by_node" in r:
+                out[mode]["busy_per_cycle_ms_by_node"] = r["busy_per_cycle_ms_by_node"]
     from .campaign import throughput
 
     out["campaign"] = throughput(runs=4, workers=2)
@@ -54,6 +56,10 @@ def print_table(m: dict[str, Any]) -> None:
               f"{r['rtf_loop']:10.1f}{r['loop_per_cycle_ms']:10.2f}{r['graph_over_pure']:8.2f}")
     print("pure-core wall time per cycle by stage (ms): "
           + ", ".join(f"{k} {v:.2f}" for k, v in p["per_cycle_ms"].items()))
+    busy = m["single"].get("busy_per_cycle_ms_by_node")
+    if busy:
+        print("graph (single) wall time per cycle inside each node's callbacks (ms): "
+              + ", ".join(f"{k} {v:.2f}" for k, v in busy.items()))
     print("targets: RTF ≥ 100 single, ≥ 60 multi; graph ≤ 2.0 × pure")
     c = m.get("campaign")
     if c:

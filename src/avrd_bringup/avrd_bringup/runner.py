@@ -167,6 +167,11 @@ def _run_single(sc, domain, bag_dir, on_status) -> dict[str, Any]:
         except Exception as exc:  # a node's callback raised: the run stops with its reason, bag kept
             result = {"state": "aborted", "outcome": "aborted", "detail": f"{type(exc).__name__}: {exc}"}
         result["wall_per_cycle_s"] = _mean(getattr(sim, "wall_per_cycle", [])) if nodes else None
+        cycles = max(getattr(sim, "cycle", 0) + 1, 1) if nodes else 1
+        result["busy_per_cycle_ms_by_node"] = {
+            n.get_name(): round(1e3 * (n.busy_s if hasattr(n, "busy_s") else n.gate.busy_s) / cycles, 3)
+            for n in nodes if hasattr(n, "busy_s") or hasattr(n, "gate")
+        }
     finally:
         if recorder is not None:
             if result.get("state") == "aborted" and not recorder.final_status_seen:

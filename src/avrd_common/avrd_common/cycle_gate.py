@@ -6,6 +6,7 @@ the same scenario and seed give the same run in one process or many.
 """
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -19,6 +20,7 @@ class CycleGate:
         self.next_cycle = first_cycle
         self._pending: dict[int, dict[str, Any]] = {}
         self.stale = 0  # inputs for cycles already run (duplicates, late arrivals): dropped and counted
+        self.busy_s = 0.0  # wall time spent in on_ready (the stage's work per cycle, for ./avrd bench)
 
     def put(self, name: str, cycle: int, value: Any) -> None:
         if name not in self.required:
@@ -31,7 +33,9 @@ class CycleGate:
             inputs = self._pending.pop(self.next_cycle)
             cycle_now = self.next_cycle
             self.next_cycle += 1
+            started = time.perf_counter()
             self._on_ready(cycle_now, inputs)
+            self.busy_s += time.perf_counter() - started
 
     def missing(self) -> set[str]:
         """Inputs of the next cycle still awaited (for a clear 'who did not answer' message)."""

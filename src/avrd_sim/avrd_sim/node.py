@@ -74,6 +74,7 @@ class SimNode(Node):
         self.cycle = -1
         self._since = time.monotonic()
         self.wall_per_cycle: list[float] = []
+        self.busy_s = 0.0  # wall time in the sim's own work (propagation and publishing)
         # a wall-clock (steady) timer: with use_sim_time a ROS-time timer would wait for the /clock we publish
         self._timer = self.create_timer(0.02, self._tick, clock=RclClock(clock_type=ClockType.STEADY_TIME))
 
@@ -131,6 +132,13 @@ class SimNode(Node):
     def _on_command(self, msg: ThrusterCommand) -> None:
         if self.state != "waiting" or msg.cycle != self.cycle:
             return
+        started = time.perf_counter()
+        try:
+            self._advance(msg)
+        finally:
+            self.busy_s += time.perf_counter() - started
+
+    def _advance(self, msg: ThrusterCommand) -> None:
         self.wall_per_cycle.append(time.monotonic() - self._since)
         if 0 <= self._lost_at_cycle <= self.cycle:
             self.truth.stop("target_lost")
