@@ -1,7 +1,8 @@
 """The written-down conventions hold: dcm(q) is the report's A(q), qmul is eq [22]'s T(p) r."""
 import numpy as np
-from avrd_common import quaternion as qt
 from scipy.spatial.transform import Rotation
+
+from avrd_common import quaternion as qt
 
 
 def test_dcm_is_transpose_of_scipy_matrix_and_paper_formula():

@@ -1,5 +1,6 @@
 """The schema refuses bad input with the field's dotted name."""
 import pytest
+
 from avrd_common.schema import ConfigError, build, set_dotted
 from avrd_sim.config import ChaseConfig, TargetConfig
 

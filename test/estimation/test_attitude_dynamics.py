@@ -1,11 +1,11 @@
 """PRPESA: eq [18]'s F is the Jacobian of the dynamics; RK2 propagation matches an independent integration."""
 import numpy as np
 import pytest
-from avrd_estimation.core import attitude_dynamics as dyn
 from scipy.integrate import solve_ivp
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_estimation.core import attitude_dynamics as dyn
 
 I_DIAG = np.array(c.TARGET_INERTIA_DIAG)
 I_INV = np.diag(1.0 / I_DIAG)

@@ -3,14 +3,14 @@ import math
 
 import numpy as np
 import pytest
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
 from avrd_common.types import NavMeasurement, ThrusterCommand
 from avrd_estimation.config import AttitudeFilterConfig
 from avrd_estimation.core.attitude_dynamics import prpesa
 from avrd_estimation.core.attitude_filter import AttitudeFilterStage, attitude_error, incrpa, xform
 from avrd_estimation.core.measurement_models import atmcov
-
-from avrd_common import constants as c
-from avrd_common import quaternion as qt
 
 T0 = 0.1
 I_DIAG = np.array(c.TARGET_INERTIA_DIAG)

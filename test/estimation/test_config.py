@@ -1,5 +1,6 @@
 """The estimation config sections load through the project schema and refuse bad values by field name."""
 import pytest
+
 from avrd_common.schema import ConfigError, build
 from avrd_estimation.config import AttitudeFilterConfig, EstimationConfig, PositionFilterConfig
 

@@ -3,6 +3,9 @@ import time
 
 import numpy as np
 import pytest
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
 from avrd_common.geometry import thruster_layout
 from avrd_common.types import ImuSample, NavMeasurement, ThrusterCommand
 from avrd_estimation.config import AttitudeFilterConfig, PositionFilterConfig
@@ -10,9 +13,6 @@ from avrd_estimation.core.attitude_filter import AttitudeFilterStage
 from avrd_estimation.core.consistency import chi2_band, run_filter_check
 from avrd_estimation.core.measurement_models import atmcov, estcov
 from avrd_estimation.core.position_filter import PositionFilterStage
-
-from avrd_common import constants as c
-from avrd_common import quaternion as qt
 
 
 @pytest.fixture(scope="module")

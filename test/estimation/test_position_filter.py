@@ -4,16 +4,16 @@ import math
 
 import numpy as np
 import pytest
+from scipy.stats import chi2
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
 from avrd_common.geometry import thruster_layout
 from avrd_common.types import ImuSample, NavMeasurement, ThrusterCommand
 from avrd_estimation.config import PositionFilterConfig
 from avrd_estimation.core import propes
 from avrd_estimation.core.measurement_models import estcov
 from avrd_estimation.core.position_filter import PositionFilterStage, gate_threshold, incorp
-from scipy.stats import chi2
-
-from avrd_common import constants as c
-from avrd_common import quaternion as qt
 
 T0 = 0.1
 LAYOUT = thruster_layout()

@@ -12,13 +12,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
 from avrd_common.geometry import Geometry, ThrusterLayout
 from avrd_common.types import ChaseTruth, TargetTruth, ThrusterCommand
 from avrd_guidance.core.conlaw import chase_inertia_diag
 from avrd_guidance.core.modgol import cylinder_distance
-
-from avrd_common import constants as c
-from avrd_common import quaternion as qt
 
 StepFn = Callable[[int, float, ChaseTruth, TargetTruth], ThrusterCommand]
 CHASE_BOUND = float(np.sqrt(3.0))  # bounding sphere of the 2 m cube

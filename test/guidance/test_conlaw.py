@@ -3,6 +3,8 @@ import dataclasses
 
 import numpy as np
 import pytest
+
+from avrd_common import constants as c
 from avrd_common.schema import ConfigError, build
 from avrd_guidance.config import GuidanceConfig
 from avrd_guidance.core.conlaw import (
@@ -12,8 +14,6 @@ from avrd_guidance.core.conlaw import (
     speed_cap,
     translation_control,
 )
-
-from avrd_common import constants as c
 
 CFG = GuidanceConfig()
 I3 = np.eye(3)

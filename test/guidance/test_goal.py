@@ -1,6 +1,9 @@
 """SETGOL (anticipation, RK2, margins, goal) and MODGOL (detour, clearance) on hand-computed cases."""
 import numpy as np
 import pytest
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
 from avrd_common.geometry import CHASE_DOCKING_TIP, TARGET_DOCKING_TIP
 from avrd_guidance.config import GuidanceConfig
 from avrd_guidance.core.modgol import closest_interior_approach, cylinder_distance, modify_goal
@@ -11,9 +14,6 @@ from avrd_guidance.core.setgol import (
     set_goal,
     sigma_margin,
 )
-
-from avrd_common import constants as c
-from avrd_common import quaternion as qt
 
 CFG = GuidanceConfig()
 FACING = qt.from_ypr_deg(180.0, 0.0, 0.0)

@@ -1,14 +1,14 @@
 """Oracle guidance closes the loop: docks from 50 m and 300 m, static and tumbling, without touching the body."""
 import numpy as np
 import pytest
-from avrd_common.geometry import Geometry, thruster_layout
-from avrd_common.types import ChaseTruth, TargetTruth
-from avrd_guidance.config import GuidanceConfig
-from avrd_guidance.core.oracle import OracleGuidance
 from guidance_harness import pointing_attitude, run
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.geometry import Geometry, thruster_layout
+from avrd_common.types import ChaseTruth, TargetTruth
+from avrd_guidance.config import GuidanceConfig
+from avrd_guidance.core.oracle import OracleGuidance
 
 LAYOUT, GEOM = thruster_layout(), Geometry()
 FACING = qt.from_ypr_deg(180.0, 0.0, 0.0)  # docking face (+x target) toward a chase on primary −x

@@ -1,14 +1,14 @@
 """PaperGuidance: bad input holds, invalid measurements still answer, phase2 keeps the last attitude, closed loop."""
 import numpy as np
 import pytest
-from avrd_common.geometry import Geometry, thruster_layout
-from avrd_common.types import AttitudeEstimate, ImuSample, NavMeasurement, PositionEstimate
-from avrd_guidance.config import GuidanceConfig
-from avrd_guidance.core.guidance import PaperGuidance
 from guidance_harness import PerfectEstimates, run
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.geometry import Geometry, thruster_layout
+from avrd_common.types import AttitudeEstimate, ImuSample, NavMeasurement, PositionEstimate
+from avrd_guidance.config import GuidanceConfig
+from avrd_guidance.core.guidance import PaperGuidance
 
 GEOM = Geometry()
 FACING = qt.from_ypr_deg(180.0, 0.0, 0.0)

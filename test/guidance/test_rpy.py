@@ -1,11 +1,11 @@
 """RPY eq [39]–[42] on hand-computed geometries, the Euler prediction, and the error-rate signs."""
 import numpy as np
 import pytest
-from avrd_common.geometry import TARGET_DOCKING_TIP
-from avrd_guidance.core.rpy import euler_target_attitude, predicted_rpy_errors, rpy_error_rates, rpy_errors
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.geometry import TARGET_DOCKING_TIP
+from avrd_guidance.core.rpy import euler_target_attitude, predicted_rpy_errors, rpy_error_rates, rpy_errors
 
 I3 = np.eye(3)
 FACING = qt.from_ypr_deg(180.0, 0.0, 0.0)  # target x = primary −x: tip at (−5.15, 0, 0)

@@ -3,6 +3,7 @@ from itertools import product
 
 import numpy as np
 import pytest
+
 from avrd_common.geometry import thruster_layout
 from avrd_guidance.core.allocate import impulse_durations
 from avrd_guidance.core.select import FORCE_CASES, force_case_index, net_force_torque, select_thrusters, table2

@@ -1,13 +1,12 @@
 """Fixtures for the ROS integration tests: they need the built workspace (./avrd test provides it)."""
 from __future__ import annotations
 
-import pathlib
-
 import pytest
 
 try:
-    import avrd_msgs.msg  # noqa: F401
     import rclpy  # noqa: F401
+
+    import avrd_msgs.msg  # noqa: F401
 
     HAVE_ROS = True
 except ImportError:  # plain pytest without the colcon environment

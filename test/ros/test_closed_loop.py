@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import pytest
+
 from avrd_common import topics as tp
 
 try:
@@ -43,7 +44,7 @@ def test_guidance_answers_every_cycle_when_no_measurement_is_valid(tmp_path):
     assert [c.cycle for c in cmds] == [m.cycle for m in meas], "one command per cycle"
     pos = [m for _, m in bag[tp.POSITION_ESTIMATE]]
     var = [m.covariance[0] for m in pos]
-    assert all(b >= a for a, b in zip(var, var[1:])), "dead reckoning: the variance only grows"
+    assert all(b >= a for a, b in zip(var, var[1:], strict=False)), "dead reckoning: the variance only grows"
 
 
 def test_a_target_out_of_sight_for_too_long_ends_the_run_as_target_lost(tmp_path):

@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+
 from avrd_common import topics as tp
 
 try:

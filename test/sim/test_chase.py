@@ -1,15 +1,15 @@
 """Chase dynamics: a known burn's Δv and fuel, a pure couple, variable inertia, thrust errors, fuel exhaustion."""
 import numpy as np
 import pytest
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
 from avrd_common.geometry import Geometry, thruster_layout
 from avrd_common.types import ThrusterCommand
 from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig
 from avrd_sim.core import chase as ch
 from avrd_sim.core.rk4 import rk4_step_floats
 from avrd_sim.core.truth import TruthModel
-
-from avrd_common import constants as c
-from avrd_common import quaternion as qt
 
 LAYOUT = thruster_layout()
 EXACT = dict(initial_position_sigma_m=(0.0, 0.0, 0.0), initial_velocity_sigma_mps=(0.0, 0.0, 0.0),

@@ -1,10 +1,10 @@
 """IMU: exact with zero noise, the configured noise otherwise, from its own generator."""
 import numpy as np
+
+from avrd_common import quaternion as qt
 from avrd_common.types import ChaseTruth
 from avrd_sim.config import ImuConfig
 from avrd_sim.core.imu import imu_sample
-
-from avrd_common import quaternion as qt
 
 TRUTH = ChaseTruth(t=3.0, position=np.zeros(3), velocity=np.zeros(3), attitude=qt.from_ypr_deg(20, -30, 40),
                    rate_body=np.array([0.01, -0.02, 0.003]), mass=1900.0)

@@ -1,14 +1,14 @@
 """Gravity gradient in the non-rotating primary frame agrees with the analytic Clohessy–Wiltshire solution."""
 import numpy as np
+from scipy.linalg import expm
+
+from avrd_common import constants as c
 from avrd_common.geometry import Geometry, thruster_layout
 from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig
 from avrd_sim.core import orbit
 from avrd_sim.core.chase import chase_derivative
 from avrd_sim.core.rk4 import rk4_step_floats
 from avrd_sim.core.truth import TruthModel
-from scipy.linalg import expm
-
-from avrd_common import constants as c
 
 N = c.MEAN_MOTION
 STATE0 = np.array([-300.0, 25.0, 40.0, 0.12, -0.08, 0.05])

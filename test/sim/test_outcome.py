@@ -1,10 +1,10 @@
 """DOKCHK and the crash test on hand-placed geometries; the docking metrics."""
 import numpy as np
 import pytest
-from avrd_common.geometry import Geometry
-from avrd_sim.core.outcome import _project_cylinder, body_distance, detect, docking_metrics
 
 from avrd_common import quaternion as qt
+from avrd_common.geometry import Geometry
+from avrd_sim.core.outcome import _project_cylinder, body_distance, detect, docking_metrics
 
 G = Geometry()
 Q0 = qt.IDENTITY

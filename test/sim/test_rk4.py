@@ -1,6 +1,7 @@
 """RK4 (PROPTR's scheme) is really fourth order and lands on the end time."""
 import numpy as np
 import pytest
+
 from avrd_sim.core.rk4 import rk4_integrate, rk4_step_floats
 
 # damped oscillator y'' + 0.2 y' + 4 y = 0 as a first-order system, with its closed-form solution

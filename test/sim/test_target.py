@@ -1,12 +1,12 @@
 """Torque-free target: conservation laws, the seed's constant spin, and an independent Euler-equation solve."""
 import numpy as np
 import pytest
-from avrd_sim.config import TargetConfig
-from avrd_sim.core.target import initial_target_state, propagate_target, rate_body, tumble_axis_body
 from scipy.integrate import solve_ivp
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_sim.config import TargetConfig
+from avrd_sim.core.target import initial_target_state, propagate_target, rate_body, tumble_axis_body
 
 ASYM = (20000.0, 28000.0, 35000.0)
 

@@ -3,13 +3,13 @@ import time
 
 import numpy as np
 import pytest
+
+from avrd_common import constants as c
+from avrd_common import quaternion as qt
 from avrd_common.geometry import Geometry, thruster_layout
 from avrd_common.types import ThrusterCommand
 from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig
 from avrd_sim.core.truth import TruthModel
-
-from avrd_common import constants as c
-from avrd_common import quaternion as qt
 
 LAYOUT = thruster_layout()
 

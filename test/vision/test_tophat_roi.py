@@ -1,6 +1,7 @@
 """The region-limited top-hat equals OpenCV's full-frame top-hat on any frame (flat, spotted or all noise)."""
 import cv2
 import numpy as np
+
 from avrd_vision.core.centroid import _kernel, _tophat
 
 

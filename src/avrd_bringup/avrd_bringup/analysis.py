@@ -4,6 +4,7 @@ Each prints a human table and, with ``--json``, one JSON object on the last line
 the pure cores (vision, filters) or from full graph runs (batch); none is copied from the paper except the
 columns labelled "paper".
 """
+
 from __future__ import annotations
 
 import json
@@ -39,20 +40,33 @@ def cmd_measure_errors(args) -> int:
     rows = measure_errors(camera=args.camera, trials=args.trials, seed=args.seed)
     wall = time.perf_counter() - t
     if args.json:
-        print(json.dumps(_json_safe({"camera": args.camera, "trials": args.trials, "seed": args.seed,
-                                     "wall_time_s": wall, "rows": rows})))
+        print(
+            json.dumps(
+                _json_safe(
+                    {"camera": args.camera, "trials": args.trials, "seed": args.seed, "wall_time_s": wall, "rows": rows}
+                )
+            )
+        )
         return 0
-    print(f"Table IV-1, measurement errors (1σ), camera {args.camera}, {args.trials} trials per range, seed {args.seed}")
-    print(f"{'range m':>8s} | {'x ours':>8s} {'paper':>7s} {'ratio':>6s} | {'y/z ours':>8s} {'paper':>7s} {'ratio':>6s}"
-          f" | {'att° ours':>9s} {'paper':>6s} {'ratio':>6s} | valid")
+    print(
+        f"Table IV-1, measurement errors (1σ), camera {args.camera}, {args.trials} trials per range, seed {args.seed}"
+    )
+    print(
+        f"{'range m':>8s} | {'x ours':>8s} {'paper':>7s} {'ratio':>6s} | {'y/z ours':>8s} {'paper':>7s} {'ratio':>6s}"
+        f" | {'att° ours':>9s} {'paper':>6s} {'ratio':>6s} | valid"
+    )
     for r in rows:
+
         def ratio(a, b):
             return a / b if b else math.nan
-        print(f"{r['range_m']:8.0f} | {r['x_sigma_m']:8.4f} {r['paper_x_sigma_m']:7.3f} "
-              f"{ratio(r['x_sigma_m'], r['paper_x_sigma_m']):6.2f} | {r['yz_sigma_m']:8.4f} {r['paper_yz_sigma_m']:7.4f} "
-              f"{ratio(r['yz_sigma_m'], r['paper_yz_sigma_m']):6.2f} | {r['attitude_sigma_deg']:9.4f} "
-              f"{r['paper_attitude_sigma_deg']:6.3f} {ratio(r['attitude_sigma_deg'], r['paper_attitude_sigma_deg']):6.2f}"
-              f" | {r['valid_fraction']:.2f}")
+
+        print(
+            f"{r['range_m']:8.0f} | {r['x_sigma_m']:8.4f} {r['paper_x_sigma_m']:7.3f} "
+            f"{ratio(r['x_sigma_m'], r['paper_x_sigma_m']):6.2f} | {r['yz_sigma_m']:8.4f} {r['paper_yz_sigma_m']:7.4f} "
+            f"{ratio(r['yz_sigma_m'], r['paper_yz_sigma_m']):6.2f} | {r['attitude_sigma_deg']:9.4f} "
+            f"{r['paper_attitude_sigma_deg']:6.3f} {ratio(r['attitude_sigma_deg'], r['paper_attitude_sigma_deg']):6.2f}"
+            f" | {r['valid_fraction']:.2f}"
+        )
     print(f"({wall:.1f} s; ratio < 1: better than the paper)")
     return 0
 
@@ -75,15 +89,21 @@ def cmd_filter_check(args) -> int:
     for key in sorted(k for k in out if k.endswith("_in_band") and "_frac_cycles" not in k):
         name = key[: -len("_in_band")]
         lo, hi = out.get(f"{name}_band", (math.nan, math.nan))
-        print(f"  {name:14s} mean {out.get(name, math.nan):7.3f}  95 % band [{lo:.3f}, {hi:.3f}]  "
-              f"{'in band' if out[key] else 'OUT OF BAND'}")
+        print(
+            f"  {name:14s} mean {out.get(name, math.nan):7.3f}  95 % band [{lo:.3f}, {hi:.3f}]  "
+            f"{'in band' if out[key] else 'OUT OF BAND'}"
+        )
     for key in sorted(k for k in out if k.endswith("_dr_ok")):
         name = key[: -len("_dr_ok")]
-        print(f"  {name} dead reckoning: covariance grows monotonically: {out[f'{name}_dr_trace_monotonic']}, "
-              f"truth inside 3σ in {100 * out[f'{name}_dr_inside_3sigma']:.1f} % of steps")
+        print(
+            f"  {name} dead reckoning: covariance grows monotonically: {out[f'{name}_dr_trace_monotonic']}, "
+            f"truth inside 3σ in {100 * out[f'{name}_dr_inside_3sigma']:.1f} % of steps"
+        )
     print(f"  angular momentum converged by cycle {out.get('att_L_converged_cycle')}")
-    print(f"  time per cycle: position filter {1e3 * out['pos_time_per_cycle_s']:.3f} ms, "
-          f"attitude filter {1e3 * out['att_time_per_cycle_s']:.3f} ms   ({out['wall_time_s']:.1f} s)")
+    print(
+        f"  time per cycle: position filter {1e3 * out['pos_time_per_cycle_s']:.3f} ms, "
+        f"attitude filter {1e3 * out['att_time_per_cycle_s']:.3f} ms   ({out['wall_time_s']:.1f} s)"
+    )
     return 0
 
 
@@ -113,13 +133,19 @@ def batch_cells(rows: list[dict]) -> list[dict]:
     out = []
     for (profile, axis, rate), rs in cells.items():
         docked = [r for r in rs if r["outcome"] == "docked"]
-        out.append({
-            "profile": profile, "axis": axis, "rate_deg_h": rate, "runs": len(rs),
-            "success_rate": len(docked) / len(rs), "crashed": sum(r["outcome"] == "crashed" for r in rs),
-            "median_time_s": statistics.median(r["sim_time_s"] for r in docked) if docked else None,
-            "median_fuel_kg": statistics.median(r["fuel_used_kg"] for r in docked) if docked else None,
-            "outcomes": {o: sum(r["outcome"] == o for r in rs) for o in sorted({r["outcome"] for r in rs})},
-        })
+        out.append(
+            {
+                "profile": profile,
+                "axis": axis,
+                "rate_deg_h": rate,
+                "runs": len(rs),
+                "success_rate": len(docked) / len(rs),
+                "crashed": sum(r["outcome"] == "crashed" for r in rs),
+                "median_time_s": statistics.median(r["sim_time_s"] for r in docked) if docked else None,
+                "median_fuel_kg": statistics.median(r["fuel_used_kg"] for r in docked) if docked else None,
+                "outcomes": {o: sum(r["outcome"] == o for r in rs) for o in sorted({r["outcome"] for r in rs})},
+            }
+        )
     return out
 
 
@@ -143,9 +169,13 @@ def cmd_batch(args) -> int:
     scenarios = []
     for axis, rate, k in plan:
         seed = derive_seed(args.seed if args.seed is not None else 0, args.profile or "phase3", axis, rate, k)
-        args_k = type(args)(**{**vars(args), "seed": seed,
-                               "overrides": base_overrides + [f"target.tumble_axis={axis}",
-                                                              f"target.tumble_rate_deg_h={rate}"]})
+        args_k = type(args)(
+            **{
+                **vars(args),
+                "seed": seed,
+                "overrides": base_overrides + [f"target.tumble_axis={axis}", f"target.tumble_rate_deg_h={rate}"],
+            }
+        )
         scenarios.append((axis, rate, k, _load(args_k)))
     rows = []
     from rich.progress import Progress
@@ -160,22 +190,36 @@ def cmd_batch(args) -> int:
 
                 with tempfile.TemporaryDirectory() as tmp:
                     r = runner.run(sc, mode="single", bag_dir=f"{tmp}/bag")
-            rows.append({"profile": sc.profile, "axis": axis, "rate_deg_h": rate, "index": k, "seed": sc.seed,
-                         "outcome": r["outcome"], "sim_time_s": r.get("sim_time_s"),
-                         "fuel_used_kg": r.get("fuel_used_kg"), "misalignment_deg": r.get("misalignment_deg")})
+            rows.append(
+                {
+                    "profile": sc.profile,
+                    "axis": axis,
+                    "rate_deg_h": rate,
+                    "index": k,
+                    "seed": sc.seed,
+                    "outcome": r["outcome"],
+                    "sim_time_s": r.get("sim_time_s"),
+                    "fuel_used_kg": r.get("fuel_used_kg"),
+                    "misalignment_deg": r.get("misalignment_deg"),
+                }
+            )
             docked = sum(x["outcome"] == "docked" for x in rows)
             prog.update(task, advance=1, description=f"{len(rows)}/{len(scenarios)} runs, {docked} docked")
     cells = batch_cells(rows)
     if args.json:
         print(json.dumps(_json_safe({"cells": cells, "runs": rows})))
         return 0
-    print(f"{'profile':8s} {'axis':6s} {'rate':>6s} {'runs':>5s} {'success':>8s} {'crashed':>8s} {'med time s':>11s}"
-          f" {'med fuel kg':>12s}  outcomes")
+    print(
+        f"{'profile':8s} {'axis':6s} {'rate':>6s} {'runs':>5s} {'success':>8s} {'crashed':>8s} {'med time s':>11s}"
+        f" {'med fuel kg':>12s}  outcomes"
+    )
     for c in cells:
         mt = "—" if c["median_time_s"] is None else f"{c['median_time_s']:.1f}"
         mf = "—" if c["median_fuel_kg"] is None else f"{c['median_fuel_kg']:.2f}"
-        print(f"{c['profile']:8s} {c['axis']:6s} {c['rate_deg_h']:6.0f} {c['runs']:5d} {c['success_rate']:8.0%} "
-              f"{c['crashed']:8d} {mt:>11s} {mf:>12s}  {c['outcomes']}")
+        print(
+            f"{c['profile']:8s} {c['axis']:6s} {c['rate_deg_h']:6.0f} {c['runs']:5d} {c['success_rate']:8.0%} "
+            f"{c['crashed']:8d} {mt:>11s} {mf:>12s}  {c['outcomes']}"
+        )
     return 0
 
 

@@ -687,7 +687,7 @@ def throughput(runs: int = 4, workers: int = 2, engine: str = "graph") -> dict[s
 def add_arguments(p) -> None:
     """The ``./avrd campaign`` options (for cli.build_parser: ``campaign.add_arguments(p)``)."""
     p.add_argument("--profiles", default="phase2,phase3", help="comma-separated: phase3,phase2")
-    p.add_argument("--rates", default="500,1000,2000,3000,4000", help="comma-separated tumble rates, deg/h, e.g. 500,1000,2000")
+    p.add_argument("--rates", default="500,1000,2000,3000,4000", help="comma-separated tumble rates, deg/h")
     p.add_argument("--axes", default="pitch,yaw", help="comma-separated tumble axes: yaw,pitch,roll")
     p.add_argument("--runs", type=int, default=10, help="runs per cell (profile × axis × rate)")
     p.add_argument("--workers", type=int, default=2, help="Dask worker processes of the local cluster")

@@ -10,17 +10,17 @@ from __future__ import annotations
 
 import pathlib
 import struct
-import time
 import threading
+import time
 from typing import Any
 
 from ament_index_python.packages import get_package_share_directory
-from avrd_common import topics as tp
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
+from avrd_common import topics as tp
 from avrd_common.ros_node import LOCKSTEP_QOS
 
 TF_TOPICS = {tp.TF_TARGET, tp.TF_CHASE}

@@ -195,7 +195,7 @@ def _loop_wall(recorder) -> float | None:
     return round(last - first, 3) if first is not None and last is not None else None
 
 
-def _drain(executor, recorder, timeout: float, quiet: float = 0.5) -> None:
+def _drain(executor, recorder, timeout: float, quiet: float = 0.25) -> None:
     """Spin until the recorder has the final RunStatus and then nothing new for ``quiet`` s (bounded in time)."""
     end = time.monotonic() + timeout
     last_total, last_change = -1, time.monotonic()
@@ -211,9 +211,10 @@ def _drain(executor, recorder, timeout: float, quiet: float = 0.5) -> None:
 
 def _write_status(recorder, result: dict[str, Any]) -> None:
     """Put the runner's own verdict in the bag when the sim could not (it died or hung)."""
+    from rclpy.serialization import serialize_message
+
     from avrd_common.msg_convert import header
     from avrd_msgs.msg import RunStatus
-    from rclpy.serialization import serialize_message
 
     t = float(result.get("sim_time_s") or getattr(recorder, "_last_ns", 0) / 1e9)
     result.setdefault("sim_time_s", t)

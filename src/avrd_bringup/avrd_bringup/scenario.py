@@ -4,6 +4,7 @@ Units SI, frames and quaternion order as in avrd_common.quaternion / avrd_common
 Each package owns its section's dataclass; this module composes them and refuses bad input before anything
 starts (the CLI exits with status 2 and one message naming the field).
 """
+
 from __future__ import annotations
 
 import copy
@@ -13,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import yaml
+
 from avrd_common.profile import PROFILE_DEFAULTS
 from avrd_common.schema import ConfigError, build, set_dotted, to_dict
 from avrd_estimation.config import EstimationConfig
@@ -27,25 +29,40 @@ SCENARIO_DIR = pathlib.Path(__file__).resolve().parents[1] / "scenarios"
 class RunConfig:
     """How the run is driven (not physics)."""
 
-    time_limit_s: float = field(default=600.0, metadata={"min": 1.0, "doc": "sim time after which the run ends (time_limit)"})
+    time_limit_s: float = field(
+        default=600.0, metadata={"min": 1.0, "doc": "sim time after which the run ends (time_limit)"}
+    )
     integration_step_s: float = field(
         default=1.0 / 30.0, metadata={"min": 1e-4, "max": 1.0 / 30.0, "doc": "RK4 step of the truth model, s"}
     )
-    docking_radius_m: float = field(default=0.4, metadata={"min": 0.01, "doc": "DOKRAD: fixture tips this close = docked"})
-    node_timeout_s: float = field(default=5.0, metadata={"min": 0.1, "doc": "wall time a node may take to answer a cycle"})
-    discovery_timeout_s: float = field(default=30.0, metadata={"min": 1.0, "doc": "wall time allowed for the graph to match"})
+    docking_radius_m: float = field(
+        default=0.4, metadata={"min": 0.01, "doc": "DOKRAD: fixture tips this close = docked"}
+    )
+    node_timeout_s: float = field(
+        default=5.0, metadata={"min": 0.1, "doc": "wall time a node may take to answer a cycle"}
+    )
+    discovery_timeout_s: float = field(
+        default=30.0, metadata={"min": 1.0, "doc": "wall time allowed for the graph to match"}
+    )
     lost_target_after_s: float = field(
         default=400.0,
-        metadata={"min": 0.0, "doc": "end as target_lost after this long (sim s) without a valid measurement (0: never)"},
+        metadata={
+            "min": 0.0,
+            "doc": "end as target_lost after this long (sim s) without a valid measurement (0: never)",
+        },
     )
-    image_every_cycles: int = field(default=10, metadata={"min": 0, "doc": "record a camera image every N cycles (0: never)"})
+    image_every_cycles: int = field(
+        default=10, metadata={"min": 0, "doc": "record a camera image every N cycles (0: never)"}
+    )
 
 
 @dataclass(frozen=True)
 class Scenario:
     name: str = field(default="nominal", metadata={"doc": "label used in bag names and reports"})
     seed: int = field(default=1, metadata={"min": 0, "doc": "one seed for every random stream of the run"})
-    profile: Literal["phase3", "phase2"] = field(default="phase3", metadata={"doc": "new (phase3) or old (phase2) system"})
+    profile: Literal["phase3", "phase2"] = field(
+        default="phase3", metadata={"doc": "new (phase3) or old (phase2) system"}
+    )
     guidance_mode: Literal["paper", "oracle"] = field(
         default="paper", metadata={"doc": "paper: the estimates drive guidance; oracle: truth-fed reference guidance"}
     )

@@ -3,15 +3,17 @@
 This is the ROS shell's only knowledge of message layouts: nodes call ``to_msg``/``from_msg`` helpers and
 hand the plain dataclasses to their pure cores. Imports avrd_msgs, so only ROS code imports this module.
 """
+
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from avrd_msgs import msg as am
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Quaternion, Vector3
 from std_msgs.msg import Header
+
+from avrd_msgs import msg as am
 
 from . import types as ty
 
@@ -58,20 +60,32 @@ def _flat(a: np.ndarray, n: int) -> list[float]:
 # --- truth -------------------------------------------------------------------------------------
 def chase_to_msg(c: ty.ChaseTruth, cycle: int, fuel_used: float, angular_momentum=None) -> am.ChaseState:
     return am.ChaseState(
-        header=header(c.t), cycle=cycle, position=vec3(c.position), velocity=vec3(c.velocity),
+        header=header(c.t),
+        cycle=cycle,
+        position=vec3(c.position),
+        velocity=vec3(c.velocity),
         angular_momentum=vec3(angular_momentum if angular_momentum is not None else (0.0, 0.0, 0.0)),
-        attitude=quat(c.attitude), angular_rate=vec3(c.rate_body), mass=float(c.mass), fuel_used=float(fuel_used),
+        attitude=quat(c.attitude),
+        angular_rate=vec3(c.rate_body),
+        mass=float(c.mass),
+        fuel_used=float(fuel_used),
     )
 
 
 def chase_from_msg(m: am.ChaseState) -> ty.ChaseTruth:
-    return ty.ChaseTruth(seconds(m.header.stamp), arr3(m.position), arr3(m.velocity), arr4(m.attitude),
-                         arr3(m.angular_rate), m.mass)
+    return ty.ChaseTruth(
+        seconds(m.header.stamp), arr3(m.position), arr3(m.velocity), arr4(m.attitude), arr3(m.angular_rate), m.mass
+    )
 
 
 def target_to_msg(tg: ty.TargetTruth, cycle: int) -> am.TargetState:
-    return am.TargetState(header=header(tg.t), cycle=cycle, attitude=quat(tg.attitude),
-                          angular_momentum=vec3(tg.angular_momentum), angular_rate=vec3(tg.rate_body))
+    return am.TargetState(
+        header=header(tg.t),
+        cycle=cycle,
+        attitude=quat(tg.attitude),
+        angular_momentum=vec3(tg.angular_momentum),
+        angular_rate=vec3(tg.rate_body),
+    )
 
 
 def target_from_msg(m: am.TargetState) -> ty.TargetTruth:
@@ -88,8 +102,12 @@ def imu_from_msg(m: am.ImuSample) -> ty.ImuSample:
 
 def cycle_to_msg(ci: ty.CycleInput, fuel_used: float = 0.0) -> am.CycleTruth:
     flashes = [
-        am.FlashTruth(index=f.index, lamp=f.lamp, chase=chase_to_msg(f.chase, ci.cycle, fuel_used),
-                      target=target_to_msg(f.target, ci.cycle))
+        am.FlashTruth(
+            index=f.index,
+            lamp=f.lamp,
+            chase=chase_to_msg(f.chase, ci.cycle, fuel_used),
+            target=target_to_msg(f.target, ci.cycle),
+        )
         for f in ci.flashes
     ]
     return am.CycleTruth(header=header(ci.t0), cycle=ci.cycle, flashes=flashes, imu=imu_to_msg(ci.imu), lens=ci.lens)
@@ -104,67 +122,137 @@ def cycle_from_msg(m: am.CycleTruth) -> ty.CycleInput:
 def centroids_to_msg(meas: ty.NavMeasurement, flash_times: list[float]) -> am.LampCentroids:
     flashes = []
     for i, c in enumerate(meas.centroids[:4]):
-        flashes.append(am.LampCentroid(stamp=stamp(flash_times[i] if i < len(flash_times) else meas.t), lamp=c.lamp,
-                                       valid=bool(c.valid), u=float(c.u), v=float(c.v), col=float(c.col),
-                                       row=float(c.row), intensity=float(c.intensity), reason=c.reason))
+        flashes.append(
+            am.LampCentroid(
+                stamp=stamp(flash_times[i] if i < len(flash_times) else meas.t),
+                lamp=c.lamp,
+                valid=bool(c.valid),
+                u=float(c.u),
+                v=float(c.v),
+                col=float(c.col),
+                row=float(c.row),
+                intensity=float(c.intensity),
+                reason=c.reason,
+            )
+        )
     while len(flashes) < 4:
-        flashes.append(am.LampCentroid(valid=False, u=math.nan, v=math.nan, col=math.nan, row=math.nan,
-                                       reason="not imaged"))
+        flashes.append(
+            am.LampCentroid(valid=False, u=math.nan, v=math.nan, col=math.nan, row=math.nan, reason="not imaged")
+        )
     return am.LampCentroids(header=header(meas.t, "camera"), cycle=meas.cycle, lens=meas.lens, flashes=flashes)
 
 
 def measurement_to_msg(meas: ty.NavMeasurement) -> am.NavMeasurement:
     imu = meas.imu or ty.ImuSample(meas.t, np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3))
     return am.NavMeasurement(
-        header=header(meas.t), cycle=meas.cycle, valid=bool(meas.valid), reason=meas.reason,
-        chase_position=vec3(meas.chase_position), position_covariance=_flat(meas.position_cov, 9),
-        target_attitude=quat(meas.target_attitude), attitude_covariance=_flat(meas.attitude_cov, 16),
-        imu=imu_to_msg(imu), lens=meas.lens,
+        header=header(meas.t),
+        cycle=meas.cycle,
+        valid=bool(meas.valid),
+        reason=meas.reason,
+        chase_position=vec3(meas.chase_position),
+        position_covariance=_flat(meas.position_cov, 9),
+        target_attitude=quat(meas.target_attitude),
+        attitude_covariance=_flat(meas.attitude_cov, 16),
+        imu=imu_to_msg(imu),
+        lens=meas.lens,
     )
 
 
 def measurement_from_msg(m: am.NavMeasurement) -> ty.NavMeasurement:
     return ty.NavMeasurement(
-        cycle=m.cycle, t=seconds(m.header.stamp), valid=m.valid, reason=m.reason,
-        chase_position=arr3(m.chase_position), position_cov=np.array(m.position_covariance).reshape(3, 3),
-        target_attitude=arr4(m.target_attitude), attitude_cov=np.array(m.attitude_covariance).reshape(4, 4),
-        imu=imu_from_msg(m.imu), lens=m.lens,  # type: ignore[arg-type]
+        cycle=m.cycle,
+        t=seconds(m.header.stamp),
+        valid=m.valid,
+        reason=m.reason,
+        chase_position=arr3(m.chase_position),
+        position_cov=np.array(m.position_covariance).reshape(3, 3),
+        target_attitude=arr4(m.target_attitude),
+        attitude_cov=np.array(m.attitude_covariance).reshape(4, 4),
+        imu=imu_from_msg(m.imu),
+        lens=m.lens,  # type: ignore[arg-type]
     )
 
 
 # --- estimates ---------------------------------------------------------------------------------
 def position_to_msg(e: ty.PositionEstimate) -> am.PositionEstimate:
-    return am.PositionEstimate(header=header(e.t), cycle=e.cycle, state=_flat(e.state, 6), covariance=_flat(e.cov, 36),
-                               measurement_used=bool(e.measurement_used), rejected_total=int(e.rejected_total),
-                               nis=float(e.nis), valid=bool(e.valid), reason=e.reason)
+    return am.PositionEstimate(
+        header=header(e.t),
+        cycle=e.cycle,
+        state=_flat(e.state, 6),
+        covariance=_flat(e.cov, 36),
+        measurement_used=bool(e.measurement_used),
+        rejected_total=int(e.rejected_total),
+        nis=float(e.nis),
+        valid=bool(e.valid),
+        reason=e.reason,
+    )
 
 
 def position_from_msg(m: am.PositionEstimate) -> ty.PositionEstimate:
-    return ty.PositionEstimate(m.cycle, seconds(m.header.stamp), np.array(m.state), np.array(m.covariance).reshape(6, 6),
-                               m.measurement_used, m.rejected_total, m.nis, m.valid, m.reason)
+    return ty.PositionEstimate(
+        m.cycle,
+        seconds(m.header.stamp),
+        np.array(m.state),
+        np.array(m.covariance).reshape(6, 6),
+        m.measurement_used,
+        m.rejected_total,
+        m.nis,
+        m.valid,
+        m.reason,
+    )
 
 
 def attitude_to_msg(e: ty.AttitudeEstimate) -> am.AttitudeEstimate:
-    return am.AttitudeEstimate(header=header(e.t), cycle=e.cycle, state=_flat(e.state, 7), covariance=_flat(e.cov, 49),
-                               measurement_used=bool(e.measurement_used), rejected_total=int(e.rejected_total),
-                               nis=float(e.nis), valid=bool(e.valid), reason=e.reason)
+    return am.AttitudeEstimate(
+        header=header(e.t),
+        cycle=e.cycle,
+        state=_flat(e.state, 7),
+        covariance=_flat(e.cov, 49),
+        measurement_used=bool(e.measurement_used),
+        rejected_total=int(e.rejected_total),
+        nis=float(e.nis),
+        valid=bool(e.valid),
+        reason=e.reason,
+    )
 
 
 def attitude_from_msg(m: am.AttitudeEstimate) -> ty.AttitudeEstimate:
-    return ty.AttitudeEstimate(m.cycle, seconds(m.header.stamp), np.array(m.state), np.array(m.covariance).reshape(7, 7),
-                               m.measurement_used, m.rejected_total, m.nis, m.valid, m.reason)
+    return ty.AttitudeEstimate(
+        m.cycle,
+        seconds(m.header.stamp),
+        np.array(m.state),
+        np.array(m.covariance).reshape(7, 7),
+        m.measurement_used,
+        m.rejected_total,
+        m.nis,
+        m.valid,
+        m.reason,
+    )
 
 
 # --- guidance ----------------------------------------------------------------------------------
 def command_to_msg(c: ty.ThrusterCommand) -> am.ThrusterCommand:
     d = np.asarray(c.durations, dtype=float).reshape(14)
-    return am.ThrusterCommand(header=header(c.t, "chase"), cycle=c.cycle, on=[bool(x > 0.0) for x in d],
-                              durations=d.tolist(), lens=c.lens, mode=c.mode, hold_reason=c.hold_reason)
+    return am.ThrusterCommand(
+        header=header(c.t, "chase"),
+        cycle=c.cycle,
+        on=[bool(x > 0.0) for x in d],
+        durations=d.tolist(),
+        lens=c.lens,
+        mode=c.mode,
+        hold_reason=c.hold_reason,
+    )
 
 
 def command_from_msg(m: am.ThrusterCommand) -> ty.ThrusterCommand:
-    return ty.ThrusterCommand(m.cycle, seconds(m.header.stamp), np.array(m.durations), m.lens,  # type: ignore[arg-type]
-                              m.mode, m.hold_reason)
+    return ty.ThrusterCommand(
+        m.cycle,
+        seconds(m.header.stamp),
+        np.array(m.durations),
+        m.lens,  # type: ignore[arg-type]
+        m.mode,
+        m.hold_reason,
+    )
 
 
 def guidance_status_to_msg(cycle: int, t: float, status: dict) -> am.GuidanceStatus:
@@ -183,10 +271,16 @@ def guidance_status_to_msg(cycle: int, t: float, status: dict) -> am.GuidanceSta
     err = err if err is not None and len(err) == 3 else (math.nan,) * 3
     extra = {k: v for k, v in status.items() if k not in {"goal", "attitude_error", "mode", "hold_reason"}}
     return am.GuidanceStatus(
-        header=header(t), cycle=cycle, mode=str(status.get("mode", "")), goal=vec3(goal),
-        range_estimate=num("range_estimate"), attitude_error=[float(x) for x in err],
-        safety_margin=num("safety_margin"), misalignment_allowance=num("misalignment_allowance"),
-        anticipation_time=num("anticipation_time"), hold_reason=str(status.get("hold_reason", "")),
+        header=header(t),
+        cycle=cycle,
+        mode=str(status.get("mode", "")),
+        goal=vec3(goal),
+        range_estimate=num("range_estimate"),
+        attitude_error=[float(x) for x in err],
+        safety_margin=num("safety_margin"),
+        misalignment_allowance=num("misalignment_allowance"),
+        anticipation_time=num("anticipation_time"),
+        hold_reason=str(status.get("hold_reason", "")),
         detail=json.dumps(extra, default=_json_default),
     )
 

@@ -10,13 +10,15 @@ and ``--set key=value``) into that dataclass and refuses, with one message namin
 Why hand-written: the rules are few, the messages must name the dotted field, and the dataclasses are
 also the typed objects the pure cores take (no second model of the same schema).
 """
+
 from __future__ import annotations
 
 import dataclasses
 import math
 import types
 import typing
-from typing import Any, Literal, Mapping, TypeVar, get_args, get_origin, get_type_hints
+from collections.abc import Mapping
+from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
 
 T = TypeVar("T")
 
@@ -80,7 +82,7 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
             return tuple(_convert(args[0], v, _join(path, i)) for i, v in enumerate(value))
         if len(value) != len(args):
             raise ConfigError(path, f"expected {len(args)} values, got {len(value)}")
-        return tuple(_convert(a, v, _join(path, i)) for i, (a, v) in enumerate(zip(args, value)))
+        return tuple(_convert(a, v, _join(path, i)) for i, (a, v) in enumerate(zip(args, value, strict=True)))
     if tp is bool:
         if not isinstance(value, bool):
             raise ConfigError(path, f"expected true or false, got {value!r}")

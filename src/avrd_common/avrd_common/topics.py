@@ -2,6 +2,7 @@
 
 Pure data (strings only), so it can be imported without ROS.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -36,34 +37,74 @@ MARKERS = "/avrd/markers"
 PATH_MARKER = "/avrd/markers/path"
 
 SIM, VISION, POSITION, ATTITUDE, GUIDANCE, RECORDER = (
-    "sim_node", "vision_node", "position_filter_node", "attitude_filter_node", "guidance_node", "recorder",
+    "sim_node",
+    "vision_node",
+    "position_filter_node",
+    "attitude_filter_node",
+    "guidance_node",
+    "recorder",
 )
 
 GRAPH: tuple[Topic, ...] = (
     Topic(CLOCK, "rosgraph_msgs/msg/Clock", SIM, ("all nodes", RECORDER), "each cycle, at the thruster command change"),
-    Topic(CYCLE_TRUTH, "avrd_msgs/msg/CycleTruth", SIM, (VISION, GUIDANCE + " (oracle)", RECORDER),
-          "each cycle, at its first flash: truth at the 4 flashes, IMU at the 4th, lens"),
+    Topic(
+        CYCLE_TRUTH,
+        "avrd_msgs/msg/CycleTruth",
+        SIM,
+        (VISION, GUIDANCE + " (oracle)", RECORDER),
+        "each cycle, at its first flash: truth at the 4 flashes, IMU at the 4th, lens",
+    ),
     Topic(CHASE_TRUTH, "avrd_msgs/msg/ChaseState", SIM, (RECORDER,), "each cycle, at the measurement epoch"),
     Topic(TARGET_TRUTH, "avrd_msgs/msg/TargetState", SIM, (RECORDER,), "each cycle, at the measurement epoch"),
     Topic(CENTROIDS, "avrd_msgs/msg/LampCentroids", VISION, (RECORDER,), "each cycle: the 4 flashes' centroids"),
-    Topic(MEASUREMENT, "avrd_msgs/msg/NavMeasurement", VISION, (POSITION, ATTITUDE, GUIDANCE, SIM, RECORDER),
-          "each cycle (valid or not), stamped at the 4th flash"),
-    Topic(CAMERA_IMAGE, "sensor_msgs/msg/CompressedImage", VISION, (RECORDER,),
-          "every `run.image_every_cycles` cycles (PNG of the 4th flash), after the measurement"),
+    Topic(
+        MEASUREMENT,
+        "avrd_msgs/msg/NavMeasurement",
+        VISION,
+        (POSITION, ATTITUDE, GUIDANCE, SIM, RECORDER),
+        "each cycle (valid or not), stamped at the 4th flash",
+    ),
+    Topic(
+        CAMERA_IMAGE,
+        "sensor_msgs/msg/CompressedImage",
+        VISION,
+        (RECORDER,),
+        "every `run.image_every_cycles` cycles (PNG of the 4th flash), after the measurement",
+    ),
     Topic(CAMERA_INFO, "sensor_msgs/msg/CameraInfo", VISION, (RECORDER,), "with each image"),
-    Topic(POSITION_ESTIMATE, "avrd_msgs/msg/PositionEstimate", POSITION, (GUIDANCE, SIM, RECORDER),
-          "each cycle, after the measurement: estimate at the epoch"),
-    Topic(ATTITUDE_ESTIMATE, "avrd_msgs/msg/AttitudeEstimate", ATTITUDE, (GUIDANCE, VISION + " (pose prior, next cycle)", SIM, RECORDER),
-          "each cycle (profile phase3 only), after the measurement"),
-    Topic(THRUSTER_COMMAND, "avrd_msgs/msg/ThrusterCommand", GUIDANCE, (SIM, POSITION, ATTITUDE, RECORDER),
-          "each cycle, once its inputs are in: closes the lockstep cycle"),
+    Topic(
+        POSITION_ESTIMATE,
+        "avrd_msgs/msg/PositionEstimate",
+        POSITION,
+        (GUIDANCE, SIM, RECORDER),
+        "each cycle, after the measurement: estimate at the epoch",
+    ),
+    Topic(
+        ATTITUDE_ESTIMATE,
+        "avrd_msgs/msg/AttitudeEstimate",
+        ATTITUDE,
+        (GUIDANCE, VISION + " (pose prior, next cycle)", SIM, RECORDER),
+        "each cycle (profile phase3 only), after the measurement",
+    ),
+    Topic(
+        THRUSTER_COMMAND,
+        "avrd_msgs/msg/ThrusterCommand",
+        GUIDANCE,
+        (SIM, POSITION, ATTITUDE, RECORDER),
+        "each cycle, once its inputs are in: closes the lockstep cycle",
+    ),
     Topic(GUIDANCE_STATUS, "avrd_msgs/msg/GuidanceStatus", GUIDANCE, (RECORDER,), "each cycle, with the command"),
     Topic(RUN_STATUS, "avrd_msgs/msg/RunStatus", SIM, ("runner", RECORDER), "each cycle, and once at the end"),
     Topic(TF_TARGET, "geometry_msgs/msg/TransformStamped", SIM, (RECORDER,), "each cycle: primary → target"),
     Topic(TF_CHASE, "geometry_msgs/msg/TransformStamped", SIM, (RECORDER,), "each cycle: primary → chase"),
     Topic(TF_CAMERA, "geometry_msgs/msg/TransformStamped", SIM, (RECORDER,), "each cycle: chase → camera"),
-    Topic(MARKERS, "visualization_msgs/msg/MarkerArray", SIM, (RECORDER,),
-          "once at start (transient local): target body, lamps, fixtures, chase body, 60 m cube"),
+    Topic(
+        MARKERS,
+        "visualization_msgs/msg/MarkerArray",
+        SIM,
+        (RECORDER,),
+        "once at start (transient local): target body, lamps, fixtures, chase body, 60 m cube",
+    ),
     Topic(PATH_MARKER, "visualization_msgs/msg/Marker", SIM, (RECORDER,), "every 5 cycles: the chase's path so far"),
 )
 BY_NAME = {t.name: t for t in GRAPH}

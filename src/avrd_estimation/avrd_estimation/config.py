@@ -10,9 +10,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal
 
-from avrd_common.schema import ConfigError
-
 from avrd_common import constants as c
+from avrd_common.schema import ConfigError
 
 Vec3 = tuple[float, float, float]
 Vec6 = tuple[float, float, float, float, float, float]

@@ -9,12 +9,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from rclpy.node import Node
+
 from avrd_common import msg_convert as mc
 from avrd_common import topics as tp
 from avrd_common.cycle_gate import CycleGate
 from avrd_common.ros_node import LOCKSTEP_QOS, node_options
 from avrd_msgs.msg import NavMeasurement, ThrusterCommand
-from rclpy.node import Node
 
 
 class FilterNode(Node):

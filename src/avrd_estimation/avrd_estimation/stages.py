@@ -1,4 +1,5 @@
 """Build the two filter stages from a validated scenario mapping (nodes and the no-ROS pipeline share this)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -7,7 +8,6 @@ from typing import Any
 from avrd_common import constants as c
 from avrd_common.profile import layout_for
 from avrd_common.schema import build
-
 from avrd_sim.config import ChaseConfig
 
 from .config import EstimationConfig
@@ -27,7 +27,9 @@ def make_position_filter(scenario: dict[str, Any], t0: float) -> PositionFilterS
         config = dataclasses.replace(
             config,
             initial_state=tuple(chase.initial_position_m) + tuple(chase.initial_velocity_mps),
-            initial_cov_diag=tuple(max(s * s, 1e-6) for s in chase.initial_position_sigma_m + chase.initial_velocity_sigma_mps),
+            initial_cov_diag=tuple(
+                max(s * s, 1e-6) for s in chase.initial_position_sigma_m + chase.initial_velocity_sigma_mps
+            ),
         )
     return PositionFilterStage(config, layout_for(scenario), c.EMPTY_MASS + chase.fuel_kg, t0)
 

@@ -9,9 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from avrd_common.schema import ConfigError
-
 from avrd_common import constants as c
+from avrd_common.schema import ConfigError
 
 Vec3 = tuple[float, float, float]
 

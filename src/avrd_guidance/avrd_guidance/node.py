@@ -10,14 +10,22 @@ from __future__ import annotations
 
 from typing import Any
 
+from rclpy.node import Node
+
 from avrd_common import constants as c
 from avrd_common import msg_convert as mc
 from avrd_common import topics as tp
 from avrd_common.cycle_gate import CycleGate
 from avrd_common.profile import has_attitude_filter
 from avrd_common.ros_node import LOCKSTEP_QOS, node_options, run_standalone
-from avrd_msgs.msg import AttitudeEstimate, CycleTruth, GuidanceStatus, NavMeasurement, PositionEstimate, ThrusterCommand
-from rclpy.node import Node
+from avrd_msgs.msg import (
+    AttitudeEstimate,
+    CycleTruth,
+    GuidanceStatus,
+    NavMeasurement,
+    PositionEstimate,
+    ThrusterCommand,
+)
 
 from .stages import make_guidance
 

@@ -1,4 +1,5 @@
 """Scenario sections owned by the truth model: target, chase, IMU (validated by avrd_common.schema)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -17,7 +18,9 @@ class TargetConfig:
 
     initial_ypr_deg: Vec3 = field(
         default=(180.0, 0.0, 0.0),
-        metadata={"doc": "initial yaw, pitch, roll (3-2-1), deg; yaw 180 turns the docking face (+x) toward the chase at -x"},
+        metadata={
+            "doc": "initial yaw, pitch, roll (3-2-1), deg; yaw 180 turns the docking face (+x) toward the chase at -x"
+        },
     )
     tumble_axis: TumbleAxis = field(
         default="pitch", metadata={"doc": "yaw | pitch | roll, or a body-axis vector [x, y, z] (non-principal tumble)"}
@@ -34,15 +37,22 @@ class TargetConfig:
 class ChaseConfig:
     """Chase truth: initial state drawn as in INIPAR (STATE = RANFN(ESTATE, sqrt(P))), mass, thrusters."""
 
-    initial_position_m: Vec3 = field(default=(-300.0, 0.0, 0.0), metadata={"doc": "mean initial position (ESTATE), primary frame"})
-    initial_position_sigma_m: Vec3 = field(
-        default=(20.0, 19.05, 19.05), metadata={"min": 0.0, "doc": "1σ of the initial position draw (sqrt of P diag 400, 363, 363)"}
+    initial_position_m: Vec3 = field(
+        default=(-300.0, 0.0, 0.0), metadata={"doc": "mean initial position (ESTATE), primary frame"}
     )
-    initial_velocity_mps: Vec3 = field(default=(0.0, 0.0, 0.0), metadata={"doc": "mean initial velocity, primary frame"})
+    initial_position_sigma_m: Vec3 = field(
+        default=(20.0, 19.05, 19.05),
+        metadata={"min": 0.0, "doc": "1σ of the initial position draw (sqrt of P diag 400, 363, 363)"},
+    )
+    initial_velocity_mps: Vec3 = field(
+        default=(0.0, 0.0, 0.0), metadata={"doc": "mean initial velocity, primary frame"}
+    )
     initial_velocity_sigma_mps: Vec3 = field(
         default=(0.1732, 0.1732, 0.1732), metadata={"min": 0.0, "doc": "1σ of the initial velocity draw (sqrt .03)"}
     )
-    point_at_target: bool = field(default=True, metadata={"doc": "start with the boresight on the target (else use initial_ypr_deg)"})
+    point_at_target: bool = field(
+        default=True, metadata={"doc": "start with the boresight on the target (else use initial_ypr_deg)"}
+    )
     initial_ypr_deg: Vec3 = field(default=(0.0, 0.0, 0.0), metadata={"doc": "initial chase yaw, pitch, roll, deg"})
     fuel_kg: float = field(default=c.INITIAL_FUEL, metadata={"min": 0.0, "doc": "initial fuel load, kg"})
     thrust_error_sigma: float = field(

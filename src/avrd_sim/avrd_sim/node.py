@@ -10,6 +10,13 @@ import time
 from typing import Any
 
 import numpy as np
+from geometry_msgs.msg import TransformStamped
+from rclpy.clock import Clock as RclClock
+from rclpy.clock import ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from visualization_msgs.msg import Marker, MarkerArray
+
 from avrd_common import geometry as geo
 from avrd_common import msg_convert as mc
 from avrd_common import topics as tp
@@ -25,12 +32,6 @@ from avrd_msgs.msg import (
     TargetState,
     ThrusterCommand,
 )
-from geometry_msgs.msg import TransformStamped
-from rclpy.clock import Clock as RclClock
-from rclpy.clock import ClockType
-from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
-from visualization_msgs.msg import Marker, MarkerArray
 
 from . import viz
 from .core.lost_target import LostTargetMonitor

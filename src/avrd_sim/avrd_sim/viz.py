@@ -1,14 +1,18 @@
 """Foxglove visuals of the truth: transforms and markers (pure construction of ROS messages, no state)."""
+
 from __future__ import annotations
 
 import numpy as np
-from avrd_common import geometry as geo
-from avrd_common.msg_convert import header, quat, stamp
 from geometry_msgs.msg import Point, Pose, Quaternion, TransformStamped, Vector3
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-Z_TO_X = Quaternion(x=0.0, y=float(np.sin(np.pi / 4)), z=0.0, w=float(np.cos(np.pi / 4)))  # marker cylinders lie along z
+from avrd_common import geometry as geo
+from avrd_common.msg_convert import header, quat, stamp
+
+Z_TO_X = Quaternion(
+    x=0.0, y=float(np.sin(np.pi / 4)), z=0.0, w=float(np.cos(np.pi / 4))
+)  # marker cylinders lie along z
 
 
 def transform(t: float, parent: str, child: str, position, attitude) -> TransformStamped:
@@ -35,9 +39,15 @@ def scene_markers(g: geo.Geometry, t: float = 0.0) -> MarkerArray:
     """Target cylinder, docking fixtures, lamps, chase cube, camera and the 60 m depth-cue cube of Figs IV-1..5."""
     s = stamp(t)
     ms: list[Marker] = []
-    body = _marker("target", 0, "target", Marker.CYLINDER, (0.75, 0.75, 0.8, 0.9),
-                   (2 * g.target_radius, 2 * g.target_radius, 2 * g.target_half_length),
-                   Pose(orientation=Z_TO_X))
+    body = _marker(
+        "target",
+        0,
+        "target",
+        Marker.CYLINDER,
+        (0.75, 0.75, 0.8, 0.9),
+        (2 * g.target_radius, 2 * g.target_radius, 2 * g.target_half_length),
+        Pose(orientation=Z_TO_X),
+    )
     ms.append(body)
     probe_len = float(g.target_docking_tip[0] - g.target_half_length)
     probe = Pose(orientation=Z_TO_X)
@@ -49,8 +59,17 @@ def scene_markers(g: geo.Geometry, t: float = 0.0) -> MarkerArray:
     ms.append(_marker("chase", 0, "chase", Marker.CUBE, (0.3, 0.5, 0.9, 0.9), 2 * g.chase_half_size))
     tip = Pose(orientation=Z_TO_X)
     tip.position = Point(x=float(g.chase_docking_tip[0] + g.chase_half_size[0]) / 2, y=0.0, z=0.0)
-    ms.append(_marker("chase", 1, "chase", Marker.CYLINDER, (0.9, 0.6, 0.1, 1.0),
-                      (0.12, 0.12, float(g.chase_docking_tip[0] - g.chase_half_size[0])), tip))
+    ms.append(
+        _marker(
+            "chase",
+            1,
+            "chase",
+            Marker.CYLINDER,
+            (0.9, 0.6, 0.1, 1.0),
+            (0.12, 0.12, float(g.chase_docking_tip[0] - g.chase_half_size[0])),
+            tip,
+        )
+    )
     ms.append(_marker("chase", 2, "camera", Marker.ARROW, (0.2, 1.0, 0.2, 1.0), (1.0, 0.08, 0.08)))
     cube = _marker("scene", 0, "primary", Marker.LINE_LIST, (0.6, 0.6, 0.6, 0.6), (0.1, 0.0, 0.0))
     c = np.array([[x, y, z] for x in (-30, 30) for y in (-30, 30) for z in (-30, 30)], dtype=float)

@@ -10,17 +10,18 @@ from typing import Any
 
 import cv2
 import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import CameraInfo, CompressedImage
+
 from avrd_common import geometry as geo
 from avrd_common import msg_convert as mc
 from avrd_common import topics as tp
 from avrd_common.cycle_gate import CycleGate
+from avrd_common.profile import has_attitude_filter
 from avrd_common.ros_node import LOCKSTEP_QOS, node_options, run_standalone
 from avrd_common.schema import build
 from avrd_common.seeds import derive_seed
-from avrd_common.profile import has_attitude_filter
 from avrd_msgs.msg import AttitudeEstimate, CycleTruth, LampCentroids, NavMeasurement
-from rclpy.node import Node
-from sensor_msgs.msg import CameraInfo, CompressedImage
 
 from .config import VisionConfig
 from .core.pipeline import VisionPipeline

@@ -29,12 +29,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from avrd_common.types import AttitudeEstimate, NavMeasurement, ThrusterCommand
 from numpy.typing import ArrayLike
 from scipy import linalg
-from avrd_common.stats import chi2_ppf
 
 from avrd_common import quaternion as qt
+from avrd_common.stats import chi2_ppf
+from avrd_common.types import AttitudeEstimate, NavMeasurement, ThrusterCommand
 
 from ..config import AttitudeFilterConfig
 from . import attitude_dynamics as dyn

@@ -39,13 +39,13 @@ import math
 import time
 
 import numpy as np
-from avrd_common.geometry import thruster_layout
-from avrd_common.types import ImuSample, NavMeasurement, ThrusterCommand
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.geometry import thruster_layout
+from avrd_common.types import ImuSample, NavMeasurement, ThrusterCommand
 
 from ..config import AttitudeFilterConfig, PositionFilterConfig
 from . import propes

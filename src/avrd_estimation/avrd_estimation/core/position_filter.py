@@ -25,13 +25,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from avrd_common.geometry import ThrusterLayout
-from avrd_common.types import NavMeasurement, PositionEstimate, ThrusterCommand
 from scipy import linalg
-from avrd_common.stats import chi2_ppf
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.geometry import ThrusterLayout
+from avrd_common.stats import chi2_ppf
+from avrd_common.types import NavMeasurement, PositionEstimate, ThrusterCommand
 
 from ..config import N_THRUSTERS, PositionFilterConfig
 from . import propes

@@ -19,9 +19,9 @@ thruster's minimum impulse bit).
 from __future__ import annotations
 
 import numpy as np
-from avrd_common.geometry import ThrusterLayout
 
 from avrd_common import constants as c
+from avrd_common.geometry import ThrusterLayout
 
 from .select import ROLL_MINUS, ROLL_PLUS, X_MINUS, X_PLUS, Y_YAW, Z_PITCH
 

@@ -30,14 +30,14 @@ from __future__ import annotations
 from typing import Any, Literal
 
 import numpy as np
-from avrd_common.geometry import Geometry, ThrusterLayout
-from avrd_common.types import AttitudeEstimate, ImuSample, NavMeasurement, PositionEstimate, ThrusterCommand
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.geometry import Geometry, ThrusterLayout
+from avrd_common.types import AttitudeEstimate, ImuSample, NavMeasurement, PositionEstimate, ThrusterCommand
 
 from ..config import GuidanceConfig
-from .rpy import predicted_rpy_errors, rpy_errors, target_body_rate
+from .rpy import aid_centering_errors, predicted_rpy_errors, target_body_rate
 from .setgol import predict_attitude_rk2
 from .thrust import Knowledge, lens_for_range, plan, unseen_dv
 
@@ -160,7 +160,9 @@ class PaperGuidance:
             w_t = target_body_rate(q_t_cmd, l_t, self._inv_i_t)
         else:
             q_t_cmd, w_t = q_t, np.zeros(3)
-            errors = rpy_errors(x_cmd, a_c, qt.dcm(q_t_cmd), self.geometry.target_docking_tip)
+            x_img = _finite_array(meas.chase_position, (3,)) if meas.valid else None
+            errors = aid_centering_errors(x_cmd if x_img is None else x_img, a_c, qt.dcm(q_t_cmd),
+                                          self.geometry.lamps, self.geometry.camera_offset)
 
         know = Knowledge(x_cmd, v_cmd, q_c, w_c, self.mass, q_t_cmd, l_t, w_t, p_cmd)
         durations, status = plan(

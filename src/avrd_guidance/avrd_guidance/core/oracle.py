@@ -14,11 +14,11 @@ previous command fired after the truth's instant, with both attitudes moved on a
 from __future__ import annotations
 
 import numpy as np
-from avrd_common.geometry import Geometry, ThrusterLayout
-from avrd_common.types import ChaseTruth, TargetTruth, ThrusterCommand
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.geometry import Geometry, ThrusterLayout
+from avrd_common.types import ChaseTruth, TargetTruth, ThrusterCommand
 
 from ..config import GuidanceConfig
 from .thrust import Knowledge, lens_for_range, plan, unseen_dv

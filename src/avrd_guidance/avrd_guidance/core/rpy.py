@@ -34,6 +34,22 @@ def rpy_errors(chase_pos: np.ndarray, a_c: np.ndarray, a_t: np.ndarray, h_dt: np
     return np.array([np.arctan2(-r[2], r[1]), np.arctan2(p[2], p[0]), np.arctan2(-p[1], p[0])])
 
 
+def aid_centering_errors(
+    chase_pos: np.ndarray, a_c: np.ndarray, a_t: np.ndarray, lamps: np.ndarray, camera_offset: np.ndarray
+) -> np.ndarray:
+    """Old (Phase 2) RPY: (roll, pitch, yaw) errors in rad that centre the light pattern in the field of view.
+
+    Yaw and pitch are eq [40]–[41] applied to the line of sight from the camera (h_c, chase axes) to the
+    centre of the three lamps, p = A_c (A_tᵀ h̄_t − x) − h_c; the image of the lamps' centre is at
+    u = f·tan(yaw error), v = f·tan(pitch error), so the errors vanish when the pattern is in the middle of
+    the image. Roll aligns the camera with the lights, eq [42] (lamps 1 and 3 lie along target y).
+    """
+    h_aid = np.asarray(lamps, dtype=float).reshape(-1, 3).mean(axis=0)
+    p = a_c @ (a_t.T @ h_aid - np.asarray(chase_pos, dtype=float)) - np.asarray(camera_offset, dtype=float)
+    r = a_c @ (a_t.T @ TARGET_MINUS_Y)
+    return np.array([np.arctan2(-r[2], r[1]), np.arctan2(p[2], p[0]), np.arctan2(-p[1], p[0])])
+
+
 def target_body_rate(q_t: np.ndarray, l_primary: np.ndarray, inv_inertia_diag: np.ndarray) -> np.ndarray:
     """Eq [15]: target body rate ω = I⁻¹ A_t(q) L, with L in the primary frame."""
     return np.asarray(inv_inertia_diag, dtype=float) * (qt.dcm(q_t) @ np.asarray(l_primary, dtype=float))
@@ -73,11 +89,21 @@ def rpy_error_rates(
     w_t_body: np.ndarray,
     h_dt: np.ndarray,
     dt: float = 0.5,
+    aid: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
-    """d(error)/dt of :func:`rpy_errors` (rad/s): both bodies and the chase position moved on by ``dt``."""
+    """d(error)/dt of :func:`rpy_errors` (rad/s): both bodies and the chase position moved on by ``dt``.
+
+    ``aid`` = (lamps, camera offset): the rates of :func:`aid_centering_errors` instead (old system).
+    """
     pos_state = np.asarray(pos_state, dtype=float)
-    e0 = rpy_errors(pos_state[:3], qt.dcm(q_c), qt.dcm(q_t), h_dt)
+
+    def err(x: np.ndarray, qc: np.ndarray, qtt: np.ndarray) -> np.ndarray:
+        if aid is None:
+            return rpy_errors(x, qt.dcm(qc), qt.dcm(qtt), h_dt)
+        return aid_centering_errors(x, qt.dcm(qc), qt.dcm(qtt), aid[0], aid[1])
+
+    e0 = err(pos_state[:3], q_c, q_t)
     q_c1 = qt.integrate_body_rate(q_c, w_c_body, dt)
     q_t1 = qt.integrate_body_rate(q_t, w_t_body, dt)
-    e1 = rpy_errors(pos_state[:3] + pos_state[3:6] * dt, qt.dcm(q_c1), qt.dcm(q_t1), h_dt)
+    e1 = err(pos_state[:3] + pos_state[3:6] * dt, q_c1, q_t1)
     return wrap(e1 - e0) / dt

@@ -23,6 +23,7 @@ from __future__ import annotations
 from itertools import product
 
 import numpy as np
+
 from avrd_common.geometry import ThrusterLayout
 
 Ternary = tuple[int, int, int]

@@ -17,10 +17,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from avrd_common.geometry import Geometry, ThrusterLayout
-from avrd_common.types import ThrusterCommand
 
 from avrd_common import quaternion as qt
+from avrd_common.geometry import Geometry, ThrusterLayout
+from avrd_common.types import ThrusterCommand
 
 from ..config import GuidanceConfig
 from .allocate import impulse_durations
@@ -60,7 +60,9 @@ def plan(
     pos_state = np.concatenate([k.chase_pos, k.chase_vel])
     if errors is None:
         errors = rpy_errors(k.chase_pos, a_c, a_t, h_dt)
-    rates = rpy_error_rates(pos_state, k.q_c, k.w_c_body, k.q_t, k.w_t_body, h_dt)
+    # the old system (phase 2) steers its attitude to centre the lights in the image (§V.A)
+    aid = (geometry.lamps, geometry.camera_offset) if profile == "phase2" else None
+    rates = rpy_error_rates(pos_state, k.q_c, k.w_c_body, k.q_t, k.w_t_body, h_dt, aid=aid)
 
     goal = set_goal(k.chase_pos, a_c, k.q_t, k.l_t, k.pos_cov, h_dt, h_dc, config, anticipate, rate_body=k.w_t_body,
                     misalign_margin=profile == "phase3")

@@ -24,12 +24,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from avrd_common.geometry import ThrusterLayout
-from avrd_common.types import ChaseTruth
 from numpy.typing import ArrayLike, NDArray
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.geometry import ThrusterLayout
+from avrd_common.types import ChaseTruth
 
 from .target import body_rate_fast, quaternion_rate
 

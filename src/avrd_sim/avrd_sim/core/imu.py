@@ -10,9 +10,9 @@ the IMU's own stream, so changing the noise does not change the initial state or
 from __future__ import annotations
 
 import numpy as np
-from avrd_common.types import ChaseTruth, ImuSample
 
 from avrd_common import quaternion as qt
+from avrd_common.types import ChaseTruth, ImuSample
 from avrd_sim.config import ImuConfig
 
 

@@ -19,8 +19,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from avrd_common.constants import MEAN_MOTION
 from numpy.typing import ArrayLike, NDArray
+
+from avrd_common.constants import MEAN_MOTION
 
 Vec = NDArray[np.float64]
 

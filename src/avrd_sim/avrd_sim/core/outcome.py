@@ -25,10 +25,10 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from avrd_common.geometry import Geometry
 from numpy.typing import ArrayLike, NDArray
 
 from avrd_common import quaternion as qt
+from avrd_common.geometry import Geometry
 
 Vec = NDArray[np.float64]
 OutcomeKind = Literal["docked", "crashed", "fuel_exhausted", "time_limit", "target_lost"]

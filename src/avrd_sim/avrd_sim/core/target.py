@@ -13,11 +13,11 @@ Kinematics q̇ = ½ q ⊙ [ω; 0] (eq [3]) with ω = I⁻¹ A(q) L (ANGVEC, 904)
 from __future__ import annotations
 
 import numpy as np
-from avrd_common.constants import DEG_H_TO_RAD_S, FLASH_DT
-from avrd_common.types import TargetTruth
 from numpy.typing import ArrayLike, NDArray
 
 from avrd_common import quaternion as qt
+from avrd_common.constants import DEG_H_TO_RAD_S, FLASH_DT
+from avrd_common.types import TargetTruth
 from avrd_sim.config import TargetConfig
 
 from .rk4 import rk4_step

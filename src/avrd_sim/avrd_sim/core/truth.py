@@ -30,11 +30,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from avrd_common.geometry import Geometry, ThrusterLayout
-from avrd_common.types import ChaseTruth, CycleInput, FlashTruth, Lens, TargetTruth, ThrusterCommand
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.geometry import Geometry, ThrusterLayout
+from avrd_common.types import ChaseTruth, CycleInput, FlashTruth, Lens, TargetTruth, ThrusterCommand
 from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig
 
 from . import chase as ch
