@@ -57,6 +57,17 @@ def test_goal_is_on_the_axis_at_fixture_length_plus_margins():
     assert g2.position[0] == pytest.approx(g.position[0] - 6.0)
 
 
+def test_old_system_goal_has_no_misalignment_allowance():
+    """Phase 2 heads for the port itself: the misalignment allowance is one of Phase 3's SETGOL margins."""
+    a_c = qt.dcm(qt.from_ypr_deg(90.0, 0.0, 0.0))  # 90° misaligned
+    args = (np.array([-30.0, 0, 0]), a_c, FACING, np.zeros(3), np.zeros((3, 3)), TARGET_DOCKING_TIP, CHASE_DOCKING_TIP)
+    old = set_goal(*args, CFG, anticipate=False, misalign_margin=False)
+    new = set_goal(*args, CFG, anticipate=False)
+    assert old.misalign_allowance_m == 0.0 and new.misalign_allowance_m == pytest.approx(19.5)
+    assert np.allclose(old.position, [-TARGET_DOCKING_TIP[0] - CHASE_DOCKING_TIP[0], 0, 0])
+    assert old.misalignment_deg == pytest.approx(90.0)
+
+
 def test_misaligned_chase_gets_the_allowance_and_anticipated_tumbling_goal_moves():
     w = np.array([0.0, 0.0, 1000.0 * c.DEG_H_TO_RAD_S])
     l_primary = qt.dcm(FACING).T @ (np.asarray(c.TARGET_INERTIA_DIAG) * w)

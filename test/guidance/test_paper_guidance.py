@@ -109,12 +109,23 @@ def test_phase3_docks_from_300_m_with_1000_deg_h_tumble_on_perfect_estimates():
     assert any(s["anticipation_s"] > 10.0 for s in pe.statuses)
 
 
-def test_phase2_fails_where_phase3_docks():
-    """The report's old system could not cope with ~1000 deg/h (it chased the instantaneous port position)."""
-    start, rate = np.array([-50.0, 0.0, 0.0]), (0.0, 1000.0, 0.0)
+@pytest.mark.parametrize("axis", [1, 2])
+def test_phase2_docks_misaligned_at_1000_and_has_no_chance_at_2000(axis):
+    """The old system (§IV, §V.A, Table IV-2): it headed for the instantaneous port position, so at 1000 deg/h
+    it docked but rarely better than 15° misaligned; at 2000 deg/h it had no chance within 280 s. Phase 3
+    docks well aligned at both rates. Perfect position estimates and raw (true) attitude measurements."""
+    start = np.array([-50.0, 0.0, 0.0])
     layout2 = thruster_layout(side_thrust=c.SIDE_THRUST_PHASE2)
-    pe2 = PerfectEstimates(PaperGuidance(GuidanceConfig(), "phase2", layout2, GEOM), drop_attitude=True)
-    res2 = run(pe2.step, layout2, GEOM, start, FACING, rate, t_max=c.TIME_LIMIT, on_epoch=pe2.on_epoch)
-    pe3 = PerfectEstimates(_guidance())
-    res3 = run(pe3.step, thruster_layout(), GEOM, start, FACING, rate, t_max=c.TIME_LIMIT, on_epoch=pe3.on_epoch)
-    assert res3.docked and not res2.docked
+    for rate_deg_h, old_docks in ((1000.0, True), (2000.0, False)):
+        rate = np.zeros(3)
+        rate[axis] = rate_deg_h
+        pe2 = PerfectEstimates(PaperGuidance(GuidanceConfig(), "phase2", layout2, GEOM), drop_attitude=True)
+        res2 = run(pe2.step, layout2, GEOM, start, FACING, tuple(rate), t_max=c.TIME_LIMIT, on_epoch=pe2.on_epoch)
+        pe3 = PerfectEstimates(_guidance())
+        res3 = run(pe3.step, thruster_layout(), GEOM, start, FACING, tuple(rate), t_max=c.TIME_LIMIT,
+                   on_epoch=pe3.on_epoch)
+        assert res3.docked and res3.misalignment_deg < 10.0
+        assert res2.docked == old_docks and not res2.crashed
+        if old_docks:
+            assert res2.misalignment_deg > 15.0 > res3.misalignment_deg
+        assert all(s["misalign_allowance_m"] == 0.0 for s in pe2.statuses if s["mode"] != "hold")

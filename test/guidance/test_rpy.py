@@ -4,8 +4,14 @@ import pytest
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
-from avrd_common.geometry import TARGET_DOCKING_TIP
-from avrd_guidance.core.rpy import euler_target_attitude, predicted_rpy_errors, rpy_error_rates, rpy_errors
+from avrd_common.geometry import CAMERA_OFFSET, LAMPS, TARGET_DOCKING_TIP
+from avrd_guidance.core.rpy import (
+    aid_centering_errors,
+    euler_target_attitude,
+    predicted_rpy_errors,
+    rpy_error_rates,
+    rpy_errors,
+)
 
 I3 = np.eye(3)
 FACING = qt.from_ypr_deg(180.0, 0.0, 0.0)  # target x = primary −x: tip at (−5.15, 0, 0)
@@ -15,6 +21,26 @@ TIP_X = -TARGET_DOCKING_TIP[0]
 def test_aligned_on_axis_gives_zero_errors():
     e = rpy_errors([-10.0, 0.0, 0.0], I3, qt.dcm(FACING), TARGET_DOCKING_TIP)
     assert np.allclose(e, 0.0, atol=1e-12)
+
+
+def test_old_rpy_centres_the_lights_in_the_image():
+    """Phase 2 (§V.A): yaw/pitch errors are the angles of the lamp pattern's centre from the boresight."""
+    a_t = qt.dcm(FACING)
+    # aligned on the axis: the camera (1.2 m up) looks straight at the lamps' centre (1.2 m up): no error
+    assert np.allclose(aid_centering_errors([-20.0, 0.0, 0.0], I3, a_t, LAMPS, CAMERA_OFFSET), 0.0, atol=1e-12)
+    # chase 2 m to the primary +y side: the lights are to the camera's left, as the fixture tip is
+    x = np.array([-20.0, 2.0, 0.0])
+    e = aid_centering_errors(x, I3, a_t, LAMPS, CAMERA_OFFSET)
+    p = a_t.T @ LAMPS.mean(axis=0) - x - CAMERA_OFFSET  # camera → lamps' centre (chase axes = primary)
+    assert e[2] == pytest.approx(np.arctan2(-p[1], p[0])) and e[1] == pytest.approx(0.0, abs=1e-12)
+    assert np.sign(e[2]) == np.sign(rpy_errors(x, I3, a_t, TARGET_DOCKING_TIP)[2])
+    # centring the lights is not aligning the fixtures: close in and off the axis the two goals differ
+    x_near = np.array([-7.0, 1.5, 0.0])
+    diff = aid_centering_errors(x_near, I3, a_t, LAMPS, CAMERA_OFFSET) - rpy_errors(x_near, I3, a_t, TARGET_DOCKING_TIP)
+    assert np.degrees(abs(diff[2])) > 5.0
+    # roll is eq [42] in both
+    a_c = qt.dcm(qt.from_ypr_deg(0.0, 0.0, 30.0))
+    assert aid_centering_errors([-20.0, 0.0, 0.0], a_c, a_t, LAMPS, CAMERA_OFFSET)[0] == pytest.approx(np.radians(30))
 
 
 def test_same_attitude_is_half_a_turn_of_roll():

@@ -98,6 +98,7 @@ def run_filter_check(
     l_converged_fraction: float = 0.1,
     position_config: PositionFilterConfig | None = None,
     attitude_config: AttitudeFilterConfig | None = None,
+    return_samples: bool = False,
 ) -> dict:
     """Run ``runs`` Monte-Carlo runs of ``cycles`` decision cycles and return the statistics (module docstring)."""
     if runs < 1 or cycles < 2:
@@ -127,6 +128,8 @@ def run_filter_check(
     pos_tr, att_tr = np.full(shape, np.nan), np.full(shape, np.nan)
     l_err2, l_norm2, att_l_var = np.full(shape, np.nan), np.full(shape, np.nan), np.full(shape, np.nan)
     pos_rejected = np.zeros(runs, dtype=int)
+    pos_err, pos_cov = np.full(shape + (6,), np.nan), np.full(shape + (6, 6), np.nan)
+    pos_used = np.zeros(shape, dtype=bool)
     t_pos = t_att = 0.0
 
     for run, ss in enumerate(np.random.SeedSequence(seed).spawn(runs)):
@@ -162,6 +165,7 @@ def run_filter_check(
             ae = af.on_measurement(meas)
             t_att += time.perf_counter() - s
             pos_nees[run, k] = _nees(x_true - pe.state, pe.cov)
+            pos_err[run, k], pos_cov[run, k], pos_used[run, k] = x_true - pe.state, pe.cov, pe.measurement_used
             e, p6 = attitude_error(ae.state, ae.cov, q_t, l_true)
             att_nees[run, k] = _nees(e, p6)
             pos_nis[run, k] = pe.nis
@@ -251,6 +255,10 @@ def run_filter_check(
         out[f"{name}_dr_trace_monotonic"] = bool(inc)
         out[f"{name}_dr_inside_3sigma"] = inside
         out[f"{name}_dr_ok"] = bool(inc and inside >= 0.99)
+    if return_samples:
+        out["samples"] = {"pos_nees": pos_nees, "att_nees": att_nees, "pos_nis": pos_nis, "att_nis": att_nis,
+                          "pos_tr": pos_tr, "att_tr": att_tr,
+                          "pos_err": pos_err, "pos_cov": pos_cov, "pos_used": pos_used}
     out["pos_rejected_mean"] = float(np.mean(pos_rejected))
     out["pos_time_per_cycle_s"] = t_pos / (runs * cycles)
     out["att_time_per_cycle_s"] = t_att / (runs * cycles)

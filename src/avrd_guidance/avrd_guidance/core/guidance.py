@@ -5,10 +5,14 @@ Profiles:
 * ``"phase3"`` (the report's new system): position estimate + attitude/momentum estimate; RPY anticipates
   one decision interval (eq [39]–[42]), SETGOL anticipates min(0.2 s/m × range, 20 s) with RK2 and
   feeds the port's velocity forward; widened deadband.
-* ``"phase2"`` (the old system, §VI.A/§VII): no attitude filter: the raw measured target attitude
+* ``"phase2"`` (the old system, §II, §V.A, §VI): no attitude filter: the raw measured target attitude
   (``meas.target_attitude``; the last valid one is kept while measurements are invalid) with no rate
-  knowledge, so the chase heads for the instantaneous port position (no anticipation, no port velocity);
-  narrow deadband.
+  knowledge, so the chase heads for the instantaneous port position (no anticipation, no port velocity,
+  and no misalignment allowance: that margin is one of Phase 3's SETGOL changes; the old system docked
+  > 15° misaligned at 1000 deg/h, which a 0–19.5 m allowance would forbid); narrow deadband. Attitude
+  control centres the light pattern in the image (§V.A) instead of pointing the fixture at the tip: from
+  the measured chase position when the measurement is valid (the imagery), else from the position
+  estimate (the original ESTRPY), with the raw or last raw target attitude.
 
 Choices (seed unclear, documented):
 
@@ -17,7 +21,7 @@ Choices (seed unclear, documented):
   (the thrust changes 0.6333 s after the 4th flash, digest §2). The position covariance is carried with
   Φ = [[I, Δt I], [0, I]].
 * RPY (phase 3) propagates the estimates CYCLE_DT beyond the estimate epoch (the end of the decision
-  interval); phase 2 uses the errors at the command time.
+  interval); phase 2 uses the errors at the command time (chase attitude from the IMU at that time).
 * The chase attitude and rate come from ``meas.imu`` (the last sample is kept if a measurement has none),
   propagated to the command time with the IMU rate.
 * Guidance books its own fuel: mass = ``initial_mass_kg`` − Σ AK·F·duration of its commands.

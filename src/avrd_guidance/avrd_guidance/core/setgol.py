@@ -15,7 +15,10 @@ Choices (seed unclear, documented):
   (large) along-boresight variance whatever the geometry.
 * Misalignment μ is the angle between the chase x axis and the target's −x (docking) axis: zero when the
   two docking axes coincide, ~180° behind the target. The allowance is linear in μ from 0 at
-  ``misalign_start_deg`` to 19.5 m at ``misalign_full_deg`` (clipped beyond).
+  ``misalign_start_deg`` to 19.5 m at ``misalign_full_deg`` (clipped beyond). Phase 3 only: the old
+  system headed for the port itself (it docked > 15° misaligned at 1000 deg/h, §IV), and with its
+  lagging, non-anticipating goal an allowance that starts at a few degrees never falls to zero, so the
+  chase circled the port at a 1–2 m standoff until the time limit.
 * "Fixture lengths": the goal is the chase CoM position at which the chase fixture tip touches the target
   fixture tip when aligned, i.e. A_tᵀ h_dt + n (|h_dc| + margins), n the docking axis in the primary frame.
   The report's "chase vehicle's docking axis" coincides with the target's when aligned; the target's is used.
