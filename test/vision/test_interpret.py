@@ -126,7 +126,7 @@ def test_degenerate_inputs(geometry, config):
     assert interpret(uv, np.array([np.nan, 0, 0, 1]), geometry, f, px).reason == "invalid chase attitude"
     behind = mprove(uv, q_c, -x, q_t, geometry, f, px)  # start on the wrong side of the target
     assert not behind.valid and behind.reason == "lamp behind camera"
-    stuck = mprove(uv, q_c, x * 1.3, q_t, geometry, f, px, passes=0, max_passes=1, tol_px=1e-6)
+    stuck = mprove(uv, q_c, x * 1.3, q_t, geometry, f, px, passes=0, max_passes=1, tol_px=1e-6, damped_passes=0)
     assert not stuck.valid and stuck.reason == "Newton not converging"
     noisy = uv + np.random.default_rng(0).normal(0, 50 * px, uv.shape)  # 50-pixel errors: no consistent pose
     res = interpret(noisy, q_c, geometry, f, px)

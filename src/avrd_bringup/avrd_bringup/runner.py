@@ -87,6 +87,36 @@ class RunInterrupted(Exception):
     pass
 
 
+_INTERRUPTED = {"flag": False}
+
+
+@contextlib.contextmanager
+def _interrupt_flag():
+    """Ctrl-C / SIGTERM set a flag that the spin loops check, instead of raising KeyboardInterrupt at a random
+    point (inside rclpy's C++ code it surfaces as an unrelated RuntimeError). Main thread only."""
+    import threading
+
+    _INTERRUPTED["flag"] = False
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        _INTERRUPTED["flag"] = True
+
+    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
+def _check_interrupt() -> None:
+    if _INTERRUPTED["flag"]:
+        raise KeyboardInterrupt
+
+
 def run(
     scenario: Scenario,
     mode: str = "single",
@@ -107,7 +137,7 @@ def run(
         raise FileExistsError(f"bag directory {bag_dir} already exists")
     bag_dir.parent.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
-    with domain_lease() as domain:
+    with domain_lease() as domain, _interrupt_flag():
         os.environ.update(ros_env(domain))
         os.environ.pop("ROS_LOCALHOST_ONLY", None)
         if mode == "single":
@@ -157,6 +187,7 @@ def _run_single(sc, domain, bag_dir, on_status) -> dict[str, Any]:
         try:
             while not sim.done:
                 executor.spin_once(timeout_sec=0.05)
+                _check_interrupt()
                 if on_status and sim.cycle != last_cycle:
                     last_cycle = sim.cycle
                     on_status({"cycle": sim.cycle, "sim_time_s": sim.truth.t, "fuel_used_kg": sim.truth.fuel_used})
@@ -263,6 +294,7 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> dict[str, Any]:
         try:
             while True:
                 executor.spin_once(timeout_sec=0.05)
+                _check_interrupt()
                 now = time.monotonic()
                 if recorder.final_status_seen:
                     result = _status_of(recorder) or {}

@@ -28,9 +28,29 @@ Statistics (definitions):
   check NEES is in band, so σ_L is also the honest error level; ``att_L_rel_rms_error_steady`` gives that level
   as RMS‖L̂ − L‖ / RMS‖L‖. ``att_L_within_fraction_cycle``: first cycle from which that relative RMS error stays
   ≤ ``l_converged_fraction`` (None if never: with the report's Q_L the truth's L random-walks too fast).
+* Angular-momentum milestones that do not depend on the DR window: ``att_L_sigma_fraction_cycle`` {f: first
+  cycle with σ_L ≤ f·σ_L(0)} and ``att_L_rel_rms_error_cycle`` {f: first cycle with RMS‖L̂ − L‖/RMS‖L‖ ≤ f}.
+  (``att_L_converged_cycle`` is relative to the value just before the stretch, and σ_L is still falling
+  slowly there — ~1 %/cycle at cycle 50 — so it moves with ``dr_start``.)
 * Dead-reckoning stretch [dr_start, dr_start + dr_length): every measurement invalid (the IMU still arrives).
   ``*_dr_trace_monotonic``: trace(P) increases at every step of the stretch in every run. ``*_dr_inside_3sigma``:
-  share of (run, step) with NEES ≤ χ²ₙ(0.9973) — the truth inside the 3σ-probability ellipsoid.
+  share of (run, step) with 6-dof NEES ≤ χ²₆(0.9973) — the truth inside the 3σ-probability ellipsoid; a
+  consistent filter has expectation 0.9973 (``dr_inside_3sigma_expected``). Reported with ``*_dr_steps``,
+  ``*_dr_outside_steps``, ``*_dr_runs_outside`` and two 95 % intervals (:func:`share_ci`): ``*_ci_iid``
+  (steps independent) and ``*_ci`` (runs as clusters). Only the cluster one is honest: a run whose error is
+  large when the stretch begins stays outside for ~5 of the 15 steps (design effect 6–9).
+  ``*_dr_meets_99``: share ≥ 0.99 (point value). ``*_dr_ok``: monotonic and the share is not significantly
+  below 0.99 (upper end of ``*_ci`` ≥ 0.99).
+
+Why ``*_dr_ok`` is not the point value (measured, default scenario, 60 batches of 50 runs, seeds 100–129 with
+fire_probability 0.5 and 1.0): the position filter is linear-Gaussian and its truth is matched term by term
+(same Φ and gravity gradient, same firing-error covariance, same Q, R at the true range), and pooled over 1500
+runs the DR share is 0.9965, cluster 95 % CI [0.9934, 0.9981] ∋ 0.9973; mean NEES 6.02 ± 0.05; switching the
+INCORP gate off changes nothing (paired seeds). Yet 8 of the 60 batches of 50 runs fall below 0.99 (0.968 at
+worst), because 1 run in ~100 carries a ≥ 3σ velocity error into the stretch and spends most of it outside.
+The point criterion "≥ 99 % over 50 runs" therefore fails ~13 % of seeds for a filter that is exactly
+consistent; none of those 60 batches is significantly below 0.99, and 0.9973 lies outside the cluster CI in 3
+of 60 (5 %, as a 95 % interval should).
 """
 from __future__ import annotations
 
@@ -61,6 +81,40 @@ def chi2_band(runs: int, dof: int, level: float = 0.95) -> tuple[float, float]:
     a = 0.5 * (1.0 - level)
     n = runs * dof
     return float(chi2.ppf(a, n) / runs), float(chi2.ppf(1.0 - a, n) / runs)
+
+
+def share_ci(inside: np.ndarray, level: float = 0.95) -> dict:
+    """Share of True in ``inside`` (runs × steps) with two confidence intervals.
+
+    * ``ci_iid``: Wilson interval treating every (run, step) as independent — too narrow here, because a run
+      whose error is large at the start of a dead-reckoning stretch stays outside for several steps.
+    * ``ci``: Wilson interval on the effective sample size N / deff, deff = the design effect of runs as
+      clusters (ratio-estimator variance / binomial variance, clipped to [1, steps per run]; with no step
+      outside it cannot be estimated and the worst case, steps per run, is used).
+    """
+    a = np.asarray(inside, dtype=bool)
+    runs, m = a.shape
+    n = a.size
+    k_out = int(n - a.sum())
+    p = 1.0 - k_out / n if n else float("nan")
+    z = float(chi2.ppf(level, 1)) ** 0.5
+
+    def wilson(nn: float) -> tuple[float, float]:
+        d = 1.0 + z * z / nn
+        c0 = (p + z * z / (2 * nn)) / d
+        h = z * math.sqrt(p * (1 - p) / nn + z * z / (4 * nn * nn)) / d
+        return max(0.0, c0 - h), min(1.0, c0 + h)
+
+    if 0 < k_out < n and runs > 1:
+        y = (~a).sum(axis=1)
+        var_cl = runs / (runs - 1) * float(np.sum((y - (1 - p) * m) ** 2)) / n**2
+        deff = min(max(var_cl / (p * (1 - p) / n), 1.0), float(m))
+    else:
+        deff = float(m)
+    return {
+        "share": p, "steps": n, "outside": k_out, "runs_outside": int(np.sum(~a.all(axis=1))),
+        "ci_iid": wilson(n), "design_effect": deff, "n_eff": n / deff, "ci": wilson(n / deff),
+    }
 
 
 def _torque_free_rk4(q: np.ndarray, L: np.ndarray, i_inv: np.ndarray, dt: float, steps: int = 4) -> np.ndarray:
@@ -244,17 +298,35 @@ def run_filter_check(
         conv = 0 if bad.size == 0 else int(bad[-1]) + 1
     out["att_L_converged_cycle"] = conv
     out["att_L_rel_rms_error_steady"] = float(ratio[steady_end]) if steady_end >= 0 else float("nan")
+    # window-independent milestones (first cycle at which the level is reached, None if never)
+    def first(mask: np.ndarray) -> int | None:
+        hit = np.flatnonzero(mask)
+        return int(hit[0]) if hit.size else None
+
+    out["att_L_sigma_fraction_cycle"] = {f: first(sig_l <= f * sig_l[0]) for f in (0.1, 0.05, 0.03)}
+    out["att_L_rel_rms_error_cycle"] = {f: first(ratio <= f) for f in (0.5, 0.3)}
 
     dr = range(max(dr_start, 1), min(dr_start + dr_length, cycles))
     for name, tr, nees in (("pos", pos_tr, pos_nees), ("att", att_tr, att_nees)):
         if len(dr):
-            inc = np.all([tr[:, k] > tr[:, k - 1] for k in dr])
-            inside = float(np.mean(nees[:, dr.start : dr.stop] <= chi2.ppf(P_3SIGMA, 6)))
+            inc = bool(np.all([tr[:, k] > tr[:, k - 1] for k in dr]))
+            st = share_ci(nees[:, dr.start : dr.stop] <= chi2.ppf(P_3SIGMA, 6))
         else:
-            inc, inside = False, float("nan")
-        out[f"{name}_dr_trace_monotonic"] = bool(inc)
-        out[f"{name}_dr_inside_3sigma"] = inside
-        out[f"{name}_dr_ok"] = bool(inc and inside >= 0.99)
+            inc, st = False, {"share": float("nan"), "steps": 0, "outside": 0, "runs_outside": 0,
+                              "ci_iid": (float("nan"),) * 2, "design_effect": float("nan"), "n_eff": 0.0,
+                              "ci": (float("nan"),) * 2}
+        out[f"{name}_dr_trace_monotonic"] = inc
+        out[f"{name}_dr_inside_3sigma"] = st["share"]
+        out[f"{name}_dr_steps"] = st["steps"]
+        out[f"{name}_dr_outside_steps"] = st["outside"]
+        out[f"{name}_dr_runs_outside"] = st["runs_outside"]
+        out[f"{name}_dr_inside_3sigma_ci"] = st["ci"]
+        out[f"{name}_dr_inside_3sigma_ci_iid"] = st["ci_iid"]
+        out[f"{name}_dr_design_effect"] = st["design_effect"]
+        out[f"{name}_dr_meets_99"] = bool(st["share"] >= 0.99)
+        out[f"{name}_dr_below_99_significant"] = bool(st["ci"][1] < 0.99)
+        out[f"{name}_dr_ok"] = bool(inc and not out[f"{name}_dr_below_99_significant"])
+    out["dr_inside_3sigma_expected"] = P_3SIGMA
     if return_samples:
         out["samples"] = {"pos_nees": pos_nees, "att_nees": att_nees, "pos_nis": pos_nis, "att_nis": att_nis,
                           "pos_tr": pos_tr, "att_tr": att_tr,

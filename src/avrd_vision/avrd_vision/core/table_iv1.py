@@ -3,11 +3,12 @@
 For each range and trial (choices, the report does not say how its table was made):
 
 * a random target attitude (uniform on SO(3)), target at the primary origin;
-* the chase on a random direction, uniform in solid angle inside the aid's visible cone
-  (``aid_half_angle_deg`` about the aid normal, measured from the aid centre), at ``range`` metres from the
-  target centre (the r of eq [30]-[33]);
-* the chase boresight (camera at h_c) pointing at the aid centre, with a random roll about the boresight
-  and a small random pointing error (1σ ``pointing_sigma_frac`` of the half field of view per axis);
+* the camera (at h_c on the chase) on a random direction from the aid centre, uniform in solid angle
+  inside the aid's visible cone (``aid_half_angle_deg`` about the aid normal), the chase centre at
+  ``range`` metres from the target centre (the r of eq [30]-[33]). It is the camera, not the chase centre,
+  that must be inside the cone: h_c is 1.6 m long, up to 9° of view angle at 10 m;
+* the chase boresight pointing at the aid centre, with a random roll about the boresight and a small
+  random pointing error (1σ ``pointing_sigma_frac`` of the half field of view per axis);
 * the lens by the 15 m rule (long beyond LENS_SWITCH_RANGE), a perfect IMU, both bodies still during
   the 0.1 s of flashes (so the motion compensation sees no drift);
 * a fresh :class:`VisionPipeline` per trial, given as prior attitude the truth rotated by a random
@@ -96,18 +97,17 @@ def place_chase(
     """(chase position, chase attitude, target attitude) for one trial (module docstring)."""
     q_t = Rotation.random(random_state=rng).as_quat()
     a_t = dcm(q_t)
-    aid_t = geometry.lamps.mean(axis=0)
-    w_t = _random_in_cone(geometry.aid_normal, np.radians(geometry.aid_half_angle_deg), rng)
-    # |aid + s w| = range  →  s² + 2 s (aid·w) + |aid|² − range² = 0
-    b = aid_t @ w_t
-    s = -b + np.sqrt(max(b * b - (aid_t @ aid_t - range_m**2), 0.0))
-    x = a_t.T @ (aid_t + s * w_t)
-    aid_p = a_t.T @ aid_t
+    aid_p = a_t.T @ geometry.lamps.mean(axis=0)
+    w_p = a_t.T @ _random_in_cone(geometry.aid_normal, np.radians(geometry.aid_half_angle_deg), rng)
     roll = rng.uniform(-np.pi, np.pi)
-    q_c = pointing_attitude(aid_p - x, roll)
-    for _ in range(3):  # point the camera (offset h_c from the chase centre), not the centre, at the aid
-        cam = x + dcm(q_c).T @ geometry.camera_offset
-        q_c = pointing_attitude(aid_p - cam, roll)
+    # the camera (h_c from the chase centre: 1.6 m, up to 9° of view angle at 10 m) is on the ray aid + s w,
+    # looking back along it; the chase centre at ``range`` from the target centre: |c + s w| = range with
+    # c = aid − A_cᵀ h_c  →  s² + 2 s (c·w) + |c|² − range² = 0
+    q_c = pointing_attitude(-w_p, roll)
+    c = aid_p - dcm(q_c).T @ geometry.camera_offset
+    b = c @ w_p
+    s = -b + np.sqrt(max(b * b - (c @ c - range_m**2), 0.0))
+    x = c + s * w_p
     err = rng.normal(0.0, pointing_sigma_frac * camera_half_fov_rad, size=2)
     q_c = (Rotation.from_quat(q_c) * Rotation.from_rotvec([0.0, err[0], err[1]])).as_quat()
     return x, q_c, q_t
