@@ -69,9 +69,10 @@ def test_share_ci_counts_runs_as_clusters():
 
 
 def test_angular_momentum_milestones(check):
-    sig, err = check["att_L_sigma_fraction_cycle"], check["att_L_rel_rms_error_cycle"]
-    print(f"σ_L ≤ 10/5/3 % of prior by cycles {sig}; relative RMS error ≤ 0.5/0.3 by cycles {err}")
-    assert sig[0.1] is not None and sig[0.1] <= 10 and err[0.5] is not None and err[0.5] <= 30
+    sig = [check[f"att_L_sigma_{p}pct_cycle"] for p in (10, 5, 3)]
+    err = [check[f"att_L_rel_error_{p}pct_cycle"] for p in (50, 30)]
+    print(f"σ_L ≤ 10/5/3 % of prior by cycles {sig}; relative RMS error ≤ 50/30 % by cycles {err}")
+    assert sig[0] is not None and sig[0] <= 10 and err[0] is not None and err[0] <= 30
 
 
 def test_noise_free_truth_makes_the_report_q_conservative():

@@ -1,4 +1,5 @@
-"""ATITUD and MPROVE: Jacobian, Newton convergence, solvePnP cross-check, degenerate inputs."""
+"""ATITUD, P3P and MPROVE: Jacobian, Newton convergence, solvePnP cross-check, degenerate inputs, near-critical
+views (damped refinement, ambiguous pose)."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -11,7 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from avrd_common.quaternion import angle_between_deg, dcm, qmul
 from avrd_vision.core.camera import make_camera
-from avrd_vision.core.interpret import atitud, interpret, jacobian, mprove, predict
+from avrd_vision.core.interpret import atitud, interpret, jacobian, mprove, p3p, predict
 
 
 def _uv(x, q_c, q_t, geometry, f):
@@ -68,7 +69,8 @@ def test_interpretation_noiseless_is_exact(geometry, config, range_m):
         (x, q_c, q_t), lens = _scene(range_m, geometry, 10 + seed)
         cam = make_camera(config, lens)
         uv = _uv(x, q_c, q_t, geometry, cam.focal_m)
-        res = interpret(uv, q_c, geometry, cam.focal_m, cam.pixel_m, prior_attitude=q_t)
+        # the prior is the truth itself: no margin is needed to trust it (a 10 m scene has a rival 9° away)
+        res = interpret(uv, q_c, geometry, cam.focal_m, cam.pixel_m, prior_attitude=q_t, ambiguity_margin_deg=0.0)
         assert res.valid, res.reason
         assert np.linalg.norm(res.chase_position - x) < 1e-5 * range_m
         assert angle_between_deg(res.target_attitude, q_t) < 1e-4
@@ -131,3 +133,99 @@ def test_degenerate_inputs(geometry, config):
     noisy = uv + np.random.default_rng(0).normal(0, 50 * px, uv.shape)  # 50-pixel errors: no consistent pose
     res = interpret(noisy, q_c, geometry, f, px)
     assert res.valid is False or np.isfinite(res.residual_px)  # never raises
+
+
+@pytest.mark.parametrize("range_m", [8.0, 10.0, 40.0, 286.0])
+def test_p3p_finds_every_opencv_solution(geometry, config, range_m):
+    for seed in range(8):
+        (x, q_c, q_t), lens = _scene(range_m, geometry, 40 + seed)
+        cam = make_camera(config, lens)
+        uv = _uv(x, q_c, q_t, geometry, cam.focal_m)
+        ours = p3p(uv, q_c, geometry, cam.focal_m)
+        assert min(angle_between_deg(q, q_t) for _, q in ours) < 1e-3
+        col, row = cam.uv_to_pixel(uv[:, 0], uv[:, 1])
+        k = np.array([[cam.focal_m / cam.pitch_x_m, 0, cam.cx], [0, cam.focal_m / cam.pitch_y_m, cam.cy], [0, 0, 1]])
+        pix = np.column_stack([col, row]).astype(np.float64)
+        n, rvecs, _ = cv2.solveP3P(geometry.lamps.astype(np.float64), pix, k, None, flags=cv2.SOLVEPNP_P3P)
+        cv_to_cam = np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], dtype=float)
+        for rv in rvecs:
+            a_t = (cv_to_cam @ cv2.Rodrigues(rv)[0]).T @ dcm(q_c)
+            q_cv = Rotation.from_matrix(a_t.T).as_quat()
+            assert min(angle_between_deg(q, q_cv) for _, q in ours) < 0.05  # OpenCV's is less accurate
+
+
+# Table IV-1 trial (broadcast, seed 1, 10 m, trial 7): a near-critical view. Two P3P solutions near the truth
+# have merged into a complex pair under the image noise; Newton from the ATITUD start crawls (0.26 px after
+# its 6 passes: "not converging") and the only solution left was the mirror one, 28.6° off.
+NEAR_CRITICAL = {
+    "uv": [[-0.0005303287280532263, -0.0010999372404318238], [9.339298825257004e-05, -0.0003051349118942729],
+           [0.001034719490949402, -0.0006998007472681378]],
+    "q_c": [-0.5144810807304947, 0.5363602569708446, -0.10464657114685325, 0.6608146392595723],
+    "x": [-0.9374836686010486, 9.277607156331001, 3.612081093206806],
+    "q_t": [-0.7235136210040091, -0.5213207561173597, -0.2628218889100381, -0.3683440839387146],
+    "prior": [-0.7739291500141227, -0.48746833263043265, -0.24738088923104, -0.31970453716546404],
+    "focal_m": 0.0052,
+}
+# Table IV-1 trial (broadcast, seed 0, 100 m, trial 88): two exact solutions 16° apart, 9° and 13° from a prior
+# that is itself 12.6° off; the nearest-to-prior rule took the wrong one (15.6° error).
+AMBIGUOUS = {
+    "uv": [[0.00021406979897741624, 0.0006987123942543141], [0.0007414070512820515, 0.0003113493589743592],
+           [0.0004990511754087528, -0.00029597764993679454]],
+    "q_c": [-0.282022920145288, 0.8619491375574398, 0.39553909445384927, 0.14510541525159978],
+    "x": [81.73446523824268, 35.10790280143363, 45.68273583207986],
+    "q_t": [-0.9622216685993823, -0.05266391332560089, 0.10420391284298924, -0.24596243058496742],
+    "prior": [-0.9571934488722055, -0.12607702411571858, 0.023683226730269777, -0.25946943981498044],
+    "focal_m": 0.05,
+}
+PIXEL_M = 1.375e-05
+
+
+def _case(c):
+    return (np.array(c["uv"]), np.array(c["q_c"]), np.array(c["x"]), np.array(c["q_t"]), np.array(c["prior"]),
+            c["focal_m"])
+
+
+def test_near_critical_view_converges_with_damping(geometry):
+    uv, q_c, x, q_t, prior, f = _case(NEAR_CRITICAL)
+    starts, _ = atitud(uv, q_c, geometry, f)
+    near = min(starts, key=lambda s: angle_between_deg(s[1], q_t))
+    # plain eq [34], six full Newton steps: still far from converged
+    x_n, q_n = near[0].copy(), near[1].copy()
+    meas = np.concatenate([uv[:, 0], uv[:, 1]])
+    for _ in range(6):
+        pred, r = predict(x_n, q_n, dcm(q_c), geometry, f)
+        dx = np.linalg.solve(jacobian(r, q_n, dcm(q_c), geometry, f), meas - pred)
+        x_n, q_n = x_n + dx[:3], qmul(q_n, np.concatenate([dx[3:], [np.sqrt(1 - dx[3:] @ dx[3:])]]))
+    pred, _ = predict(x_n, q_n, dcm(q_c), geometry, f)
+    assert np.sqrt(np.mean(((meas - pred) / PIXEL_M) ** 2)) > 0.1
+    damped = mprove(uv, q_c, *near, geometry, f, PIXEL_M)
+    assert damped.valid and damped.residual_px < 0.05
+    assert angle_between_deg(damped.target_attitude, q_t) < 5.0  # the basin of the truth, not the mirror (28.6°)
+    # the complete P3P set now holds the near-truth least-squares pose; another solution is 14° from this 9°-off
+    # prior, so with the default 10° margin the choice is called ambiguous (it was a silent 28.6° error)
+    res = interpret(uv, q_c, geometry, f, PIXEL_M, prior_attitude=prior)
+    assert not res.valid and res.reason.startswith("ambiguous pose"), res.reason
+    assert angle_between_deg(res.target_attitude, q_t) < 1.0  # the nearest candidate is the right one
+    res = interpret(uv, q_c, geometry, f, PIXEL_M, prior_attitude=prior, ambiguity_margin_deg=5.0)
+    assert res.valid, res.reason
+    assert angle_between_deg(res.target_attitude, q_t) < 1.0
+    assert np.linalg.norm(res.chase_position - x) < 0.1
+
+
+def test_ambiguous_pose_is_invalid_not_a_guess(geometry):
+    uv, q_c, x, q_t, prior, f = _case(AMBIGUOUS)
+    res = interpret(uv, q_c, geometry, f, PIXEL_M, prior_attitude=prior)
+    assert not res.valid and res.reason.startswith("ambiguous pose")
+    assert res.candidates >= 2
+    # with a prior good to a few degrees the same images are interpreted, and correctly
+    good_prior = interpret(uv, q_c, geometry, f, PIXEL_M, prior_attitude=q_t, ambiguity_margin_deg=3.0)
+    assert good_prior.valid and angle_between_deg(good_prior.target_attitude, q_t) < 1.0
+
+
+def test_noiseless_rival_solution_is_ambiguous_for_a_poor_prior(geometry, config):
+    (x, q_c, q_t), lens = _scene(10.0, geometry, 14)  # a rival exact solution 9° from the truth
+    cam = make_camera(config, lens)
+    uv = _uv(x, q_c, q_t, geometry, cam.focal_m)
+    assert len(p3p(uv, q_c, geometry, cam.focal_m)) == 3
+    res = interpret(uv, q_c, geometry, cam.focal_m, cam.pixel_m, prior_attitude=q_t)  # default margin 10°
+    assert not res.valid and res.reason.startswith("ambiguous pose")

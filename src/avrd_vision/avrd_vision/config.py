@@ -91,6 +91,12 @@ class VisionConfig:
     newton_tol_px: float = field(
         default=0.05, metadata={"min": 1e-9, "max": 100.0, "doc": "MPROVE converged when the RMS residual is below, px"}
     )
+    ambiguity_margin_deg: float = field(
+        default=10.0,
+        metadata={"min": 0.0, "max": 180.0,
+                  "doc": "a pose solution is taken only if every distinct other one is this much farther from the "
+                         "prior attitude (else: invalid, ambiguous), deg"},
+    )
     use_prior: bool = field(
         default=True,
         metadata={"doc": "break the far-range mirror ambiguity with the last valid attitude (else: most frontal aid)"},

@@ -28,8 +28,9 @@ Statistics (definitions):
   check NEES is in band, so σ_L is also the honest error level; ``att_L_rel_rms_error_steady`` gives that level
   as RMS‖L̂ − L‖ / RMS‖L‖. ``att_L_within_fraction_cycle``: first cycle from which that relative RMS error stays
   ≤ ``l_converged_fraction`` (None if never: with the report's Q_L the truth's L random-walks too fast).
-* Angular-momentum milestones that do not depend on the DR window: ``att_L_sigma_fraction_cycle`` {f: first
-  cycle with σ_L ≤ f·σ_L(0)} and ``att_L_rel_rms_error_cycle`` {f: first cycle with RMS‖L̂ − L‖/RMS‖L‖ ≤ f}.
+* Angular-momentum milestones that do not depend on the DR window: ``att_L_sigma_{10,5,3}pct_cycle``, the first
+  cycle with σ_L ≤ that share of σ_L(0), and ``att_L_rel_error_{50,30}pct_cycle``, the first cycle with
+  RMS‖L̂ − L‖/RMS‖L‖ ≤ that share (None if never).
   (``att_L_converged_cycle`` is relative to the value just before the stretch, and σ_L is still falling
   slowly there — ~1 %/cycle at cycle 50 — so it moves with ``dr_start``.)
 * Dead-reckoning stretch [dr_start, dr_start + dr_length): every measurement invalid (the IMU still arrives).
@@ -41,6 +42,9 @@ Statistics (definitions):
   large when the stretch begins stays outside for ~5 of the 15 steps (design effect 6–9).
   ``*_dr_meets_99``: share ≥ 0.99 (point value). ``*_dr_ok``: monotonic and the share is not significantly
   below 0.99 (upper end of ``*_ci`` ≥ 0.99).
+
+``return_samples=True`` adds ``samples``: the raw (runs × cycles) NEES / NIS / trace arrays and the position
+error, covariance and measurement-used flag, for diagnosis.
 
 Why ``*_dr_ok`` is not the point value (measured, default scenario, 60 batches of 50 runs, seeds 100–129 with
 fire_probability 0.5 and 1.0): the position filter is linear-Gaussian and its truth is matched term by term
@@ -303,8 +307,10 @@ def run_filter_check(
         hit = np.flatnonzero(mask)
         return int(hit[0]) if hit.size else None
 
-    out["att_L_sigma_fraction_cycle"] = {f: first(sig_l <= f * sig_l[0]) for f in (0.1, 0.05, 0.03)}
-    out["att_L_rel_rms_error_cycle"] = {f: first(ratio <= f) for f in (0.5, 0.3)}
+    for pct in (10, 5, 3):
+        out[f"att_L_sigma_{pct}pct_cycle"] = first(sig_l <= 0.01 * pct * sig_l[0])
+    for pct in (50, 30):
+        out[f"att_L_rel_error_{pct}pct_cycle"] = first(ratio <= 0.01 * pct)
 
     dr = range(max(dr_start, 1), min(dr_start + dr_length, cycles))
     for name, tr, nees in (("pos", pos_tr, pos_nees), ("att", att_tr, att_nees)):

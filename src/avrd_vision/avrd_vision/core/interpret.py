@@ -23,14 +23,24 @@ target attitude (QMEAS). The target centre is the primary origin.
 current attitude, δq = (e, +√(1 − |e|²)), q = q ⊙ δq; measurements (u₁, u₂, u₃, v₁, v₂, v₃); H from eq
 [36]/[38] at the current interpretation (self-starting); solve eq [34] for the step. ``passes`` passes
 are made (2 by default: "about a factor of 10 each time"), then more, up to ``max_passes``, while the
-RMS residual exceeds ``tol_px``; a residual still above → "Newton not converging".
+RMS residual exceeds ``tol_px``. Near a critical view (two solutions about to merge, H nearly singular) a
+full Newton step jumps or crawls; a step that does not lower the residual is damped (Levenberg–Marquardt)
+and up to ``damped_passes`` more passes are allowed; a residual still above ``tol_px`` → "Newton not
+converging".
 
-**Choosing a solution** (choice): three points give up to four exact perspective solutions (P3P), so
-the six residuals cannot pick one. Both ATITUD branches are refined (and, given a prior attitude, a
-third start: the prior with its least-squares position); solutions for which a lamp would be behind the
-camera or not facing it (the aid was seen) are dropped; among the rest the one nearest the prior attitude
-(the last valid measurement, or a filter estimate) is taken, else the one whose aid normal points most
-nearly at the camera (the aid is normally viewed nearly face-on).
+**Starts** (project design): three points give up to four exact perspective solutions, and ATITUD's two
+weak-perspective branches do not always lead to all of them (nor to the right one: near a critical view
+the true solution can lie in neither branch's Newton basin). So the starts are every solution of the
+P3P quartic (Grunert; a near-real complex pair, two solutions merged by the noise, gives its real part),
+each polished by MPROVE; ATITUD's branches and the prior serve only if the quartic gives nothing.
+
+**Choosing a solution**: the six residuals cannot pick among exact solutions. Solutions for which a lamp
+would be behind the camera or not facing it (the aid was seen) are dropped; among the rest the one nearest
+the prior attitude (the last valid measurement, or a filter estimate) is taken, but only if every other
+solution more than AMBIGUITY_SEPARATION_DEG away from it is at least ``ambiguity_margin_deg`` farther from
+the prior: otherwise the prior cannot tell them apart and the measurement is invalid ("ambiguous pose"),
+not a guess. Without a prior the one whose aid normal points most nearly at the camera is taken (the aid
+is normally viewed nearly face-on).
 """
 from __future__ import annotations
 
@@ -60,7 +70,10 @@ NEAR_REAL = 0.1
 SAME_SOLUTION_DEG = 1.0
 """Refined solutions closer than this in attitude are one solution (reached from two starts)."""
 AMBIGUITY_MARGIN_DEG = 10.0
-"""The solution nearest the prior is taken only if every other one is farther from the prior by this."""
+"""The solution nearest the prior is taken only if every other one is farther from the prior by this (about
+the prior's own error: the Table IV-1 prior is 5° per axis, ~8° in all)..."""
+AMBIGUITY_SEPARATION_DEG = 3.0
+"""... or within this of the nearest (two near-critical solutions about to merge: either will do)."""
 
 
 @dataclass
@@ -440,15 +453,15 @@ def interpret(
     if not good:
         return Interpretation(False, failures[0] if failures else "no solution")
     if prior_ok:
-        ranked = sorted(good, key=lambda g: angle_between_deg(prior_attitude, g.target_attitude))
-        best = ranked[0]
-        if len(ranked) > 1:
-            d1, d2 = (angle_between_deg(prior_attitude, g.target_attitude) for g in ranked[:2])
-            if d2 - d1 < ambiguity_margin_deg:
-                return Interpretation(
-                    False, f"ambiguous pose: solutions {d1:.1f}° and {d2:.1f}° from the prior attitude",
-                    best.chase_position, best.target_attitude, best.residual_px, best.passes, len(good),
-                )
+        dist = [angle_between_deg(prior_attitude, g.target_attitude) for g in good]
+        best = good[int(np.argmin(dist))]
+        rivals = [d for g, d in zip(good, dist, strict=True) if g is not best and d - min(dist) < ambiguity_margin_deg
+                  and angle_between_deg(g.target_attitude, best.target_attitude) >= AMBIGUITY_SEPARATION_DEG]
+        if rivals:
+            return Interpretation(
+                False, f"ambiguous pose: solutions {min(dist):.1f}° and {min(rivals):.1f}° from the prior attitude",
+                best.chase_position, best.target_attitude, best.residual_px, best.passes, len(good),
+            )
     else:
         def frontal(g: Interpretation) -> float:
             return float(np.mean(facing_cosines(g.chase_position, g.target_attitude, a_c, geometry)))

@@ -120,6 +120,7 @@ class VisionPipeline:
             self.config.mprove_max_passes,
             self.config.newton_tol_px,
             self._prior_at(t_epoch),
+            self.config.ambiguity_margin_deg,
         )
         if not res.valid:
             meas.reason = res.reason
