@@ -95,11 +95,18 @@ def cmd_filter_check(args) -> int:
         )
     for key in sorted(k for k in out if k.endswith("_dr_ok")):
         name = key[: -len("_dr_ok")]
+        lo, hi = out[f"{name}_dr_inside_3sigma_ci"]
         print(
-            f"  {name} dead reckoning: covariance grows monotonically: {out[f'{name}_dr_trace_monotonic']}, "
-            f"truth inside 3σ in {100 * out[f'{name}_dr_inside_3sigma']:.1f} % of steps"
+            f"  {name} dead reckoning ({out[f'{name}_dr_steps']} steps): covariance grows monotonically: "
+            f"{out[f'{name}_dr_trace_monotonic']}; truth inside 3σ in {100 * out[f'{name}_dr_inside_3sigma']:.2f} % "
+            f"({out[f'{name}_dr_outside_steps']} outside, in {out[f'{name}_dr_runs_outside']} runs; 95 % CI over "
+            f"runs [{100 * lo:.2f}, {100 * hi:.2f}] %; ≥ 99 %: {out[f'{name}_dr_meets_99']})"
         )
-    print(f"  angular momentum converged by cycle {out.get('att_L_converged_cycle')}")
+    print(
+        f"  angular momentum: σ_L below 10 / 5 / 3 % of its prior by cycle {out.get('att_L_sigma_10pct_cycle')} / "
+        f"{out.get('att_L_sigma_5pct_cycle')} / {out.get('att_L_sigma_3pct_cycle')}; relative error below 50 / 30 % "
+        f"by cycle {out.get('att_L_rel_error_50pct_cycle')} / {out.get('att_L_rel_error_30pct_cycle')}"
+    )
     print(
         f"  time per cycle: position filter {1e3 * out['pos_time_per_cycle_s']:.3f} ms, "
         f"attitude filter {1e3 * out['att_time_per_cycle_s']:.3f} ms   ({out['wall_time_s']:.1f} s)"

@@ -164,7 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=lambda a: _analysis("cmd_measure_errors", a))
     p = sub.add_parser("filter-check", help="NEES/NIS consistency of both filters over seeded runs")
-    p.add_argument("--runs", type=int, default=50)
+    p.add_argument("--runs", type=int, default=100, help="seeded runs (at least 50)")
     p.add_argument("--cycles", type=int, default=120)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true")
