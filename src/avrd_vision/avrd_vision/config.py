@@ -78,6 +78,9 @@ class VisionConfig:
     min_blob_area_px: int = field(
         default=2, metadata={"min": 1, "max": 100, "doc": "smaller components are noise, px"}
     )
+    auto_exposure: bool = field(
+        default=True, metadata={"doc": "auto-iris: lower the exposure when the lamp saturates (core/exposure.py)"}
+    )
     max_saturated_px: int = field(
         default=12, metadata={"min": 0, "doc": "more saturated pixels in the blob make the centroid 'saturated'"}
     )

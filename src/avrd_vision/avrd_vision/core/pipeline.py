@@ -22,6 +22,7 @@ from ..config import VisionConfig
 from .camera import Camera, make_camera
 from .centroid import compensate_motion, find_centroid
 from .covariance import attitude_cov, position_cov
+from .exposure import AutoExposure
 from .interpret import interpret
 from .render import make_texture, render_flash
 
@@ -64,6 +65,7 @@ class VisionPipeline:
         self._cameras: dict[str, Camera] = {lens: make_camera(config, lens) for lens in ("long", "short")}
         self._texture = make_texture(self._cameras["long"], config, np.random.default_rng(texture_ss))
         self._prior: tuple[float, np.ndarray] | None = None
+        self.exposure = AutoExposure(enabled=config.auto_exposure)
 
     def camera(self, lens: str) -> Camera:
         """The camera model for a lens (``long``/``short``)."""
@@ -94,14 +96,18 @@ class VisionPipeline:
         images: list[np.ndarray] = []
         centroids: list[LampCentroid] = []
         for flash in cycle.flashes:
-            image, info = render_flash(flash, self.config, cam, self.geometry, self._rng, texture)
+            image, info = render_flash(flash, self.config, cam, self.geometry, self._rng, texture,
+                                       exposure=self.exposure.gain)
             c = find_centroid(image, flash.lamp, cam, self.config)
+            image_last = image
             if not c.valid and info.reason:
                 c.reason = f"{c.reason} ({info.reason})"
             centroids.append(c)
             if keep_images:
                 images.append(image)
         meas.centroids = centroids
+        frames = images if keep_images else [image_last]  # the auto-iris looks at what the camera saw
+        self.exposure.update(frames)
         out_images = images if keep_images else None
         bad = [(i, c) for i, c in enumerate(centroids) if not c.valid]
         if bad:

@@ -74,8 +74,12 @@ def render_flash(
     geometry: Geometry,
     rng: np.random.Generator,
     texture: np.ndarray | None = None,
+    exposure: float = 1.0,
 ) -> tuple[np.ndarray, RenderInfo]:
-    """Render the frame of one flash: (H, W) uint8 image and the truth of what was drawn."""
+    """Render the frame of one flash: (H, W) uint8 image and the truth of what was drawn.
+
+    ``exposure`` scales the lamp signal (the auto-iris of exposure.py); background and noise floor are kept.
+    """
     h, w = camera.height_px, camera.width_px
     bg = float(np.clip(np.rint(config.background_dn), 0, 255))
     image = np.full((h, w), bg, dtype=np.uint8)
@@ -104,7 +108,7 @@ def render_flash(
         return image, info
 
     rng_m = float(np.linalg.norm(r_cam[0]))
-    peak = max(config.lamp_peak_dn_at_1m / max(rng_m, 1e-3) ** 2, config.lamp_min_peak_dn)
+    peak = max(config.lamp_peak_dn_at_1m / max(rng_m, 1e-3) ** 2, config.lamp_min_peak_dn) * exposure
     info.peak_dn = peak
 
     hw = config.render_half_window_px
