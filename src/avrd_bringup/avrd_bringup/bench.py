@@ -13,7 +13,7 @@ import tempfile
 from typing import Any
 
 
-def measure(scenario) -> dict[str, Any]:
+def measure(scenario, repeats: int = 3) -> dict[str, Any]:
     from . import pipeline, runner
 
     pipeline.run_pure(scenario)  # warm-up: imports, caches (the same code then runs in the graph)
@@ -26,7 +26,10 @@ def measure(scenario) -> dict[str, Any]:
     }
     with tempfile.TemporaryDirectory() as tmp:
         for mode in ("single", "multi"):
-            r = runner.run(scenario, mode=mode, bag_dir=f"{tmp}/{mode}")
+            runs = [runner.run(scenario, mode=mode, bag_dir=f"{tmp}/{mode}{i}") for i in range(repeats)]
+            # the median run by loop time: 2 cores shared by up to 6 processes make single figures noisy
+            runs.sort(key=lambda r: r.get("loop_wall_s") or float("inf"))
+            r = runs[len(runs) // 2]
             loop = r.get("loop_wall_s") or float("nan")
             out[mode] = {
                 "outcome": r["outcome"], "wall_s": r["wall_time_s"], "loop_wall_s": loop,
@@ -34,6 +37,9 @@ def measure(scenario) -> dict[str, Any]:
                 "loop_per_cycle_ms": 1e3 * loop / max(r.get("cycles") or 1, 1),
                 "graph_over_pure": loop / pure["wall_time_s"],
                 "same_fuel_as_pure": abs(r["fuel_used_kg"] - pure["fuel_used_kg"]) < 1e-6,
+                "repeats": repeats,
+                "loop_wall_s_all": [x.get("loop_wall_s") for x in runs],
+                "wall_s_all": sorted(x["wall_time_s"] for x in runs),
             }
             if "busy_per_cycle_ms_by_node" in r:
                 out[mode]["busy_per_cycle_ms_by_node"] = r["busy_per_cycle_ms_by_node"]
@@ -54,6 +60,8 @@ def print_table(m: dict[str, Any]) -> None:
         r = m[mode]
         print(f"{'graph ' + mode:14s}{r['wall_s']:9.2f}{r['rtf_full_run']:10.1f}{r['loop_wall_s']:9.2f}"
               f"{r['rtf_loop']:10.1f}{r['loop_per_cycle_ms']:10.2f}{r['graph_over_pure']:8.2f}")
+    print(f"graph rows: the median of {m['single']['repeats']} runs by loop time (loop s, all runs: single "
+          f"{m['single']['loop_wall_s_all']}, multi {m['multi']['loop_wall_s_all']})")
     print("pure-core wall time per cycle by stage (ms): "
           + ", ".join(f"{k} {v:.2f}" for k, v in p["per_cycle_ms"].items()))
     busy = m["single"].get("busy_per_cycle_ms_by_node")

@@ -23,6 +23,8 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from avrd_common import topics as tp
 from avrd_common.ros_node import LOCKSTEP_QOS
 
+from .tfpack import run_status_state, transform_stamped_to_tf_message
+
 TF_TOPICS = {tp.TF_TARGET, tp.TF_CHASE}
 TF_STATIC_TOPICS = {tp.TF_CAMERA}
 
@@ -85,19 +87,16 @@ class Recorder(Node):
         sec, nsec = struct.unpack_from("<iI" if raw[1] == 1 else ">iI", raw, 4)
         ns = sec * 1_000_000_000 + nsec
         if topic in TF_TOPICS or (topic in TF_STATIC_TOPICS and not self._static_done):
-            self._write_tf(topic, self.store.deserialize_cdr(raw, self._conn[topic].msgtype), ns)
+            self._write_tf(topic, transform_stamped_to_tf_message(raw), ns)
         if topic == tp.RUN_STATUS:
             now = time.monotonic()
             self.status_wall = (self.status_wall[0] or now, now)
-            msg = self.store.deserialize_cdr(raw, self._conn[topic].msgtype)
-            if msg.state in ("finished", "aborted"):
+            if run_status_state(raw) in ("finished", "aborted"):
+                self.final_status = self.store.deserialize_cdr(raw, self._conn[topic].msgtype)
                 self.final_status_seen = True
-                self.final_status = msg
         return ns
 
-    def _write_tf(self, topic: str, msg, ns: int) -> None:
-        tf_cls = self.store.types["tf2_msgs/msg/TFMessage"]
-        data = self.store.serialize_cdr(tf_cls(transforms=[msg]), "tf2_msgs/msg/TFMessage")
+    def _write_tf(self, topic: str, data: bytes, ns: int) -> None:
         if topic in TF_STATIC_TOPICS:
             if self._static_done:
                 return
