@@ -23,10 +23,11 @@ def test_tf_message_bytes_match_the_reference_serializer(frame, child):
 
 @pytest.mark.parametrize("state", ["running", "finished", "aborted"])
 def test_run_status_state_is_read_from_the_bytes(state):
+    from rclpy.serialization import serialize_message
+
     from avrd_bringup.tfpack import run_status_state
     from avrd_common.msg_convert import header
     from avrd_msgs.msg import RunStatus
-    from rclpy.serialization import serialize_message
 
     msg = RunStatus(header=header(3.0), cycle=7, state=state, outcome="docked", detail="x" * 13)
     assert run_status_state(serialize_message(msg)) == state
