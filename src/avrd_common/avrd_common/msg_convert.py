@@ -174,60 +174,49 @@ def measurement_from_msg(m: am.NavMeasurement) -> ty.NavMeasurement:
 
 
 # --- estimates ---------------------------------------------------------------------------------
-def position_to_msg(e: ty.PositionEstimate) -> am.PositionEstimate:
-    return am.PositionEstimate(
+# PositionEstimate (6 states) and AttitudeEstimate (7) share one layout: state, covariance, update bookkeeping.
+def _estimate_to_msg(cls, e, n: int):
+    return cls(
         header=header(e.t),
         cycle=e.cycle,
-        state=_flat(e.state, 6),
-        covariance=_flat(e.cov, 36),
+        state=_flat(e.state, n),
+        covariance=_flat(e.cov, n * n),
         measurement_used=bool(e.measurement_used),
         rejected_total=int(e.rejected_total),
         nis=float(e.nis),
         valid=bool(e.valid),
         reason=e.reason,
     )
+
+
+def _estimate_from_msg(cls, m, n: int):
+    return cls(
+        m.cycle,
+        seconds(m.header.stamp),
+        np.array(m.state),
+        np.array(m.covariance).reshape(n, n),
+        m.measurement_used,
+        m.rejected_total,
+        m.nis,
+        m.valid,
+        m.reason,
+    )
+
+
+def position_to_msg(e: ty.PositionEstimate) -> am.PositionEstimate:
+    return _estimate_to_msg(am.PositionEstimate, e, 6)
 
 
 def position_from_msg(m: am.PositionEstimate) -> ty.PositionEstimate:
-    return ty.PositionEstimate(
-        m.cycle,
-        seconds(m.header.stamp),
-        np.array(m.state),
-        np.array(m.covariance).reshape(6, 6),
-        m.measurement_used,
-        m.rejected_total,
-        m.nis,
-        m.valid,
-        m.reason,
-    )
+    return _estimate_from_msg(ty.PositionEstimate, m, 6)
 
 
 def attitude_to_msg(e: ty.AttitudeEstimate) -> am.AttitudeEstimate:
-    return am.AttitudeEstimate(
-        header=header(e.t),
-        cycle=e.cycle,
-        state=_flat(e.state, 7),
-        covariance=_flat(e.cov, 49),
-        measurement_used=bool(e.measurement_used),
-        rejected_total=int(e.rejected_total),
-        nis=float(e.nis),
-        valid=bool(e.valid),
-        reason=e.reason,
-    )
+    return _estimate_to_msg(am.AttitudeEstimate, e, 7)
 
 
 def attitude_from_msg(m: am.AttitudeEstimate) -> ty.AttitudeEstimate:
-    return ty.AttitudeEstimate(
-        m.cycle,
-        seconds(m.header.stamp),
-        np.array(m.state),
-        np.array(m.covariance).reshape(7, 7),
-        m.measurement_used,
-        m.rejected_total,
-        m.nis,
-        m.valid,
-        m.reason,
-    )
+    return _estimate_from_msg(ty.AttitudeEstimate, m, 7)
 
 
 # --- guidance ----------------------------------------------------------------------------------
