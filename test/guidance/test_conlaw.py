@@ -8,6 +8,7 @@ from avrd_common import constants as c
 from avrd_common.schema import ConfigError, build
 from avrd_guidance.config import GuidanceConfig
 from avrd_guidance.core.conlaw import (
+    aid_loss_backaway,
     attitude_control,
     chase_inertia_diag,
     needs_backaway,
@@ -85,3 +86,11 @@ def test_config_schema_refuses_bad_values():
     with pytest.raises(ConfigError, match="unknown"):
         build(GuidanceConfig, {"nope": 1})
     assert all(f.metadata.get("doc") for f in dataclasses.fields(GuidanceConfig))
+
+
+def test_aid_loss_backaway_threshold_range_and_disable():
+    n, r = CFG.aid_loss_backaway_cycles, CFG.aid_loss_backaway_range_m
+    assert not aid_loss_backaway(n - 1, 0.5 * r, CFG)
+    assert aid_loss_backaway(n, 0.5 * r, CFG) and aid_loss_backaway(10 * n, 0.5 * r, CFG)
+    assert not aid_loss_backaway(10 * n, 1.01 * r, CFG)
+    assert not aid_loss_backaway(10 * n, 0.5 * r, dataclasses.replace(CFG, aid_loss_backaway_cycles=0))

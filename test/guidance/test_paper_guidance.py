@@ -129,3 +129,29 @@ def test_phase2_docks_misaligned_at_1000_and_has_no_chance_at_2000(axis):
         if old_docks:
             assert res2.misalignment_deg > 15.0 > res3.misalignment_deg
         assert all(s["misalign_allowance_m"] == 0.0 for s in pe2.statuses if s["mode"] != "hold")
+
+
+def test_blind_close_in_backs_away_after_the_dead_reckoning_limit():
+    """Safety rule: a long spell without the aid close to the target backs away (campaign crash fix)."""
+    cfg = GuidanceConfig()
+    g = _guidance()
+    n = cfg.aid_loss_backaway_cycles
+    for cycle in range(n - 1):
+        _, status = g.step(cycle, 0.7333, *_inputs(pos=(-8.0, 0.0, 0.0), valid=False))
+        assert status["mode"] != "backaway" and status["aid_lost_cycles"] == cycle + 1
+    _, status = g.step(n - 1, 0.7333, *_inputs(pos=(-8.0, 0.0, 0.0), valid=False))
+    assert status["mode"] == "backaway" and status["aid_lost_cycles"] == n
+    assert status["dv_body"][0] < 0.0  # radially away from the target (chase +x points at it)
+    # the aid seen again: the count restarts and the approach resumes
+    _, status = g.step(n, 0.7333, *_inputs(pos=(-8.0, 0.0, 0.0), valid=True))
+    assert status["mode"] != "backaway" and status["aid_lost_cycles"] == 0
+    # far out the blind spell does not force a back-away (dead reckoning is safe there)
+    far = _guidance()
+    for cycle in range(n + 2):
+        _, status = far.step(cycle, 0.7333, *_inputs(pos=(-30.0, 0.0, 0.0), valid=False))
+    assert status["mode"] != "backaway"
+    # disabled with 0 cycles
+    off = PaperGuidance(GuidanceConfig(aid_loss_backaway_cycles=0), "phase3", thruster_layout(), GEOM)
+    for cycle in range(n + 2):
+        _, status = off.step(cycle, 0.7333, *_inputs(pos=(-8.0, 0.0, 0.0), valid=False))
+    assert status["mode"] != "backaway"

@@ -60,6 +60,12 @@ class GuidanceConfig:
     # --- dead reckoning (CONLAW back-away) -------------------------------------------------------
     backaway_sigma_k: float = _f(2.0, "back away when this many σ exceed the clearance to the target", 0.0, 10.0)
     backaway_speed_mps: float = _f(0.3, "back-away speed, m/s", 0.0, 5.0)
+    aid_loss_backaway_cycles: int = _f(
+        40, "back away after this many consecutive cycles without a valid aid measurement (0: never)", 0, 10000
+    )
+    aid_loss_backaway_range_m: float = _f(
+        20.0, "the blind back-away applies inside this estimated range, m", 0.0, 1000.0
+    )
     # --- thrusters, lens, bookkeeping ------------------------------------------------------------
     min_pulse_s: float = _f(0.01, "shortest thruster pulse, s", 0.0, 0.5)
     max_pulse_s: float = _f(c.CYCLE_DT, "longest pulse (≤ the decision cycle), s", 0.0, c.CYCLE_DT)

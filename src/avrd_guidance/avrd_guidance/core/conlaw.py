@@ -16,6 +16,8 @@ Design (choices, documented):
   :func:`avrd_guidance.core.allocate.impulse_durations`.
 * Back-away: when k·σ of the position estimate exceeds the chase's clearance to the target surface,
   the velocity command is radially away from the target at ``backaway_speed_mps``.
+* Blind back-away: also after ``aid_loss_backaway_cycles`` consecutive cycles without a valid measurement
+  inside ``aid_loss_backaway_range_m`` (dead reckoning close to a tumbling body is trusted only briefly).
 * Attitude, per axis: no action inside the error and rate deadbands; otherwise a rate command
   −clip(e/τ, ±ω_max) (zero inside the error deadband), and an angular impulse I (ω_cmd − ė).
 * Chase inertia: INERCV + FULDIS (m − MEMPTV) (INIPAR, digest §3.2).
@@ -106,6 +108,18 @@ def translation_control(
 def needs_backaway(sigma: float, clearance: float, config: GuidanceConfig) -> bool:
     """Dead-reckoning back-away test: k·σ of the position estimate larger than the clearance to the target."""
     return bool(config.backaway_sigma_k * sigma > clearance)
+
+
+def aid_loss_backaway(aid_lost_cycles: int, range_m: float, config: GuidanceConfig) -> bool:
+    """Dead-reckoning time limit: back away after too many cycles without the aid, close to the target.
+
+    The filter's σ understates its error while it dead-reckons close in (its error grows ~3× faster), so
+    the σ test of :func:`needs_backaway` fires too late; a blind spell longer than
+    ``aid_loss_backaway_cycles`` within ``aid_loss_backaway_range_m`` of estimated range backs away instead.
+    ``aid_loss_backaway_cycles`` = 0 disables the rule.
+    """
+    n = int(config.aid_loss_backaway_cycles)
+    return bool(n > 0 and aid_lost_cycles >= n and range_m < config.aid_loss_backaway_range_m)
 
 
 def attitude_control(

@@ -27,6 +27,8 @@ Choices (seed unclear, documented):
 * Guidance books its own fuel: mass = ``initial_mass_kg`` − Σ AK·F·duration of its commands.
 * Bad input (non-finite state, non-positive-definite covariance, missing attitude, no IMU yet) ⇒ hold:
   all durations 0 and ``hold_reason`` set. An invalid measurement is not bad input: guidance still answers.
+* Blind cycles: the count of consecutive cycles whose measurement is invalid (held cycles included) goes to
+  THRUST's blind back-away (:func:`avrd_guidance.core.conlaw.aid_loss_backaway`).
 * Lens: "long" beyond 15 m of estimated range (DOCK), "short" inside.
 """
 from __future__ import annotations
@@ -86,6 +88,7 @@ class PaperGuidance:
         self._imu: ImuSample | None = None
         self._raw_q_t: np.ndarray | None = None
         self._last: ThrusterCommand | None = None
+        self._aid_lost = 0  # consecutive cycles without a valid measurement
         self._inv_i_t = 1.0 / np.asarray(config.target_inertia_diag, dtype=float)
 
     # --- helpers ----------------------------------------------------------------------------------
@@ -124,6 +127,7 @@ class PaperGuidance:
         meas: NavMeasurement,
     ) -> tuple[ThrusterCommand, dict[str, Any]]:
         """Thruster command for the cycle and the guidance status (mode, goal, margins, errors)."""
+        self._aid_lost = 0 if meas.valid else self._aid_lost + 1
         state = _finite_array(pos.state, (6,))
         if state is None:
             return self._hold(cycle, t_cmd, "position estimate is not finite")
@@ -168,7 +172,7 @@ class PaperGuidance:
             errors = aid_centering_errors(x_cmd if x_img is None else x_img, a_c, qt.dcm(q_t_cmd),
                                           self.geometry.lamps, self.geometry.camera_offset)
 
-        know = Knowledge(x_cmd, v_cmd, q_c, w_c, self.mass, q_t_cmd, l_t, w_t, p_cmd)
+        know = Knowledge(x_cmd, v_cmd, q_c, w_c, self.mass, q_t_cmd, l_t, w_t, p_cmd, self._aid_lost)
         durations, status = plan(
             know, self.config, self.layout, self.geometry, self.profile, self.profile == "phase3", errors
         )

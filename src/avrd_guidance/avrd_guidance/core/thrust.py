@@ -6,8 +6,17 @@ both the truth-fed oracle and the paper guidance: each builds a :class:`Knowledg
 all at the command time) and calls :func:`plan`.
 
 Choices: the clearance used by the back-away test is the distance from the chase CoM to the target
-cylinder (:func:`avrd_guidance.core.modgol.cylinder_distance`); the goal MODGOL substitutes is fixed in
-the primary frame (its velocity is zero); the aligned final approach (contact-speed floor) is when the
+cylinder (:func:`avrd_guidance.core.modgol.cylinder_distance`). Dead reckoning close in is also bounded by
+time: after ``aid_loss_backaway_cycles`` consecutive cycles without a valid measurement of the aid inside
+``aid_loss_backaway_range_m`` of estimated range, the chase backs away (radially, at ``backaway_speed_mps``)
+until the aid is seen again (:func:`avrd_guidance.core.conlaw.aid_loss_backaway`). The position filter's σ
+grows far slower than its true error while it dead-reckons beside a tumbling target (Monte Carlo, phase 3,
+yaw 3000 deg/h: 6.5 m error against σ = 1.9 m after 60 blind cycles), so the σ test alone lets the chase
+keep closing on a goal it believes it holds while the body sweeps into it. 40 cycles (~50 s) is a Monte
+Carlo choice: docked runs at 1000–2000 deg/h are blind at most ~13 cycles inside 20 m, some 4000 deg/h
+dockings ride out 35–65 blind cycles, and 20 cycles turned those into time limits.
+The goal MODGOL substitutes is fixed in the primary frame (its velocity is zero); the aligned final
+approach (contact-speed floor) is when the
 straight path is clear, no misalignment allowance is added, and the fixture tips are within
 ``final_approach_m``.
 """
@@ -24,7 +33,14 @@ from avrd_common.types import ThrusterCommand
 
 from ..config import GuidanceConfig
 from .allocate import impulse_durations
-from .conlaw import Profile, attitude_control, chase_inertia_diag, needs_backaway, translation_control
+from .conlaw import (
+    Profile,
+    aid_loss_backaway,
+    attitude_control,
+    chase_inertia_diag,
+    needs_backaway,
+    translation_control,
+)
 from .modgol import cylinder_distance, modify_goal
 from .rpy import rpy_error_rates, rpy_errors
 from .setgol import set_goal
@@ -43,6 +59,7 @@ class Knowledge:
     l_t: np.ndarray  # target angular momentum, primary frame
     w_t_body: np.ndarray  # target body rate used for the goal velocity and error rates
     pos_cov: np.ndarray  # (3, 3) position covariance (zeros for the oracle)
+    aid_lost_cycles: int = 0  # consecutive cycles without a valid measurement of the aid (0 for the oracle)
 
 
 def plan(
@@ -73,8 +90,8 @@ def plan(
     tip_distance = float(np.linalg.norm(chase_tip - goal.tip))
     clearance = float(cylinder_distance(a_t @ k.chase_pos, geometry.target_half_length, geometry.target_radius))
     sigma = float(np.sqrt(max(float(np.trace(k.pos_cov)), 0.0)))
-    back = needs_backaway(sigma, clearance, config)
     rng = float(np.linalg.norm(k.chase_pos))
+    back = needs_backaway(sigma, clearance, config) or aid_loss_backaway(k.aid_lost_cycles, rng, config)
     away = k.chase_pos / rng if back and rng > 0.0 else None
     final = (not mod.modified) and goal.misalign_allowance_m == 0.0 and tip_distance < config.final_approach_m
     tc = translation_control(
@@ -104,6 +121,7 @@ def plan(
         "modgol_closest_m": mod.closest_approach,
         "clearance_m": clearance,
         "sigma_m": sigma,
+        "aid_lost_cycles": int(k.aid_lost_cycles),
         "tip_distance_m": tip_distance,
         "range_m": rng,
         "rpy_errors_deg": np.degrees(errors),
