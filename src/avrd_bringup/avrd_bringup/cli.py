@@ -91,7 +91,7 @@ def print_summary(r: dict[str, Any]) -> None:
     print(f"closing speed      {f('closing_speed_mps', ' m/s')}")
     print(f"wall time          {f('wall_time_s', ' s', '{:.2f}')}   (real-time factor {r.get('realtime_factor')}, "
           f"mode {r.get('mode')}, guidance {r.get('guidance')}, profile {r.get('profile')})")
-    print(f"bag                {r.get('bag')}   (open in Foxglove with foxglove/avrd-layout.json)")
+    print(f"bag                {r.get('bag')}   (Foxglove: layout src/avrd_bringup/foxglove/avrd-layout.json)")
 
 
 def cmd_scenarios(args) -> int:
