@@ -83,10 +83,6 @@ def _make_node(spec: NodeSpec, sc: dict[str, Any], context):
     return cls(sc, context=context)
 
 
-class RunInterrupted(Exception):
-    pass
-
-
 _INTERRUPTED = {"flag": False}
 
 

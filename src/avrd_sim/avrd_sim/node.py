@@ -21,6 +21,7 @@ from avrd_common import geometry as geo
 from avrd_common import msg_convert as mc
 from avrd_common import topics as tp
 from avrd_common.profile import has_attitude_filter
+from avrd_common.quaternion import rotate_to_primary
 from avrd_common.ros_node import LOCKSTEP_QOS, node_options, run_standalone
 from avrd_msgs.msg import (
     AttitudeEstimate,
@@ -171,8 +172,8 @@ class SimNode(Node):
     def _status(self, state: str, outcome: str = "", detail: str = "") -> RunStatus:
         o = self.truth.outcome
         chase, target = self.truth.chase_truth(), self.truth.target_truth()
-        tip_c = chase.position + mc_rot(chase.attitude, self.geometry.chase_docking_tip)
-        tip_t = mc_rot(target.attitude, self.geometry.target_docking_tip)
+        tip_c = chase.position + rotate_to_primary(chase.attitude, self.geometry.chase_docking_tip)
+        tip_t = rotate_to_primary(target.attitude, self.geometry.target_docking_tip)
         return RunStatus(
             header=mc.header(self.truth.t), cycle=max(self.cycle, 0), state=state, outcome=outcome,
             sim_time=float(self.truth.t), fuel_used=float(self.truth.fuel_used),
@@ -198,12 +199,6 @@ class SimNode(Node):
         self.done = True
         self._timer.cancel()
         self.result = status_dict(msg)
-
-
-def mc_rot(q, v):
-    from avrd_common.quaternion import rotate_to_primary
-
-    return rotate_to_primary(q, v)
 
 
 def status_dict(msg: RunStatus) -> dict[str, Any]:
