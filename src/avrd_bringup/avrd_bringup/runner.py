@@ -200,20 +200,28 @@ def _run_single(sc, domain, bag_dir, on_status) -> dict[str, Any]:
             for n in nodes if hasattr(n, "busy_s") or hasattr(n, "gate")
         }
     finally:
-        if recorder is not None:
-            if result.get("state") == "aborted" and not recorder.final_status_seen:
-                _write_status(recorder, result)
-            recorder.close()
-        executor.shutdown()
-        for node in nodes + ([recorder] if recorder else []):
-            with contextlib.suppress(Exception):
-                node.destroy_node()
-        if ctx.ok():
-            rclpy.shutdown(context=ctx)
+        _close_graph(ctx, executor, recorder, nodes, result)
     result.setdefault("cycles", None)
+    return result
+
+
+def _close_graph(ctx, executor, recorder, nodes: list, result: dict[str, Any]) -> None:
+    """Teardown both modes share: the runner's verdict into the bag if the sim could not write one, close the
+    bag, stop the executor, destroy this process's nodes, shut the context down; then the recording counts."""
+    import rclpy
+
+    if recorder is not None:
+        if result.get("state") == "aborted" and not recorder.final_status_seen:
+            _write_status(recorder, result)
+        recorder.close()
+    executor.shutdown()
+    for node in nodes + ([recorder] if recorder else []):
+        with contextlib.suppress(Exception):
+            node.destroy_node()
+    if ctx.ok():
+        rclpy.shutdown(context=ctx)
     result["recorded_messages"] = sum(recorder.counts.values()) if recorder else 0
     result["loop_wall_s"] = _loop_wall(recorder)
-    return result
 
 
 def _loop_wall(recorder) -> float | None:
@@ -321,18 +329,7 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> dict[str, Any]:
         _stop_all(procs)
         for fh in logs.values():
             fh.close()
-        if recorder is not None:
-            if result.get("state") == "aborted" and not recorder.final_status_seen:
-                _write_status(recorder, result)
-            recorder.close()
-        executor.shutdown()
-        if recorder is not None:
-            with contextlib.suppress(Exception):
-                recorder.destroy_node()
-        if ctx.ok():
-            rclpy.shutdown(context=ctx)
-    result["recorded_messages"] = sum(recorder.counts.values()) if recorder else 0
-    result["loop_wall_s"] = _loop_wall(recorder)
+        _close_graph(ctx, executor, recorder, [], result)
     result["node_logs"] = str(run_dir)
     return result
 
