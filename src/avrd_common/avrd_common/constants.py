@@ -54,6 +54,9 @@ SIDE_THRUST_PHASE2 = 45.0
 THRUSTER_ARM = 0.75
 """AK3 magnitude (raw ``75``): lever arm of the side thrusters, m."""
 
+N_THRUSTERS = 14
+"""F1(14), AK2(3,14), AK3(3,14): the chase has 14 thrusters (2 axial, 12 side; docs/seed-digest.md §3.3)."""
+
 # --- target (INIPAR ININV) --------------------------------------------------------------------
 TARGET_INERTIA_DIAG = (1.0 / 4.5e-5, 1.0 / 3.56e-5, 1.0 / 3.56e-5)
 """LDEF inertia from ININV = diag(4.5E-5, 3.56E-5, 3.56E-5), kg·m²."""

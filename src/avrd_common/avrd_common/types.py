@@ -138,3 +138,41 @@ class AttitudeEstimate:
     nis: float = float("nan")
     valid: bool = True
     reason: str = ""
+
+
+def _nan3() -> np.ndarray:
+    return np.full(3, np.nan)
+
+
+@dataclass
+class GuidanceStatus:
+    """What guidance decided in one cycle and why (THRUST: SETGOL, MODGOL, CONLAW), for the bag and the tests.
+
+    Angles in rad unless the name says deg; vectors in the primary frame unless the name says body.
+    """
+
+    cycle: int
+    t: float  # command time
+    mode: str = "hold"  # hold | approach | box | final | detour | backaway
+    hold_reason: str = ""  # why guidance holds (all thrusters off), when it does
+    profile: str = ""
+    measurement_valid: bool = False
+    goal: np.ndarray = field(default_factory=_nan3)  # goal after MODGOL, m
+    setgol_goal: np.ndarray = field(default_factory=_nan3)  # goal before MODGOL, m
+    goal_velocity: np.ndarray = field(default_factory=_nan3)  # m/s
+    range_m: float = float("nan")  # estimated chase CoM → target centre, m
+    tip_distance_m: float = float("nan")  # chase fixture tip → goal's target tip, m
+    rpy_errors: np.ndarray = field(default_factory=_nan3)  # (roll, pitch, yaw) errors, rad (eq [40]-[42])
+    rpy_error_rates: np.ndarray = field(default_factory=_nan3)  # rad/s
+    anticipation_s: float = float("nan")  # SETGOL anticipation time
+    standoff_m: float = float("nan")  # sum of the SETGOL margins
+    sigma_margin_m: float = float("nan")  # 2σ safety margin beyond 12 m
+    misalign_allowance_m: float = float("nan")  # 0–19.5 m misalignment allowance
+    misalignment_deg: float = float("nan")
+    modgol_closest_m: float = float("nan")  # closest approach of the straight path to the target centre
+    clearance_m: float = float("nan")  # chase CoM to the target cylinder
+    sigma_m: float = float("nan")  # rms position σ used by the back-away test
+    aid_lost_cycles: int = 0  # consecutive cycles without a valid measurement
+    dv_body: np.ndarray = field(default_factory=_nan3)  # velocity change asked for, chase axes, m/s
+    torque_impulse: np.ndarray = field(default_factory=_nan3)  # chase axes, N·m·s
+    mass_kg: float = float("nan")  # guidance's own mass bookkeeping
