@@ -55,9 +55,20 @@ def _arr(rows: list) -> np.ndarray:
     return np.asarray(rows, dtype=float)
 
 
-def from_history(history: list[dict]) -> dict[str, np.ndarray]:
+def _entry(h) -> dict:
+    """A history entry as a dict, from the old dict form or a CycleRecord."""
+    if isinstance(h, dict):
+        return h
+    return {"truth": h.truth, "meas": h.measurement, "pos": h.position, "att": h.attitude, "cmd": h.command}
+
+
+def _get(r, key: str):
+    return r.get(key) if isinstance(r, dict) else getattr(r, key)
+
+
+def from_history(history: list) -> dict[str, np.ndarray]:
     rows: dict[str, list] = {k: [] for k in ("truth", "target", "meas", "pos", "att", "cmd")}
-    for h in history:
+    for h in map(_entry, history):
         c, t = h["truth"].chase, h["truth"].target
         rows["truth"].append([*c.position, *c.velocity, *c.attitude, *c.rate_body, c.mass])
         rows["target"].append([*t.attitude])
@@ -120,9 +131,9 @@ def digest(arrays: dict[str, np.ndarray], summary: dict) -> str:
     return h.hexdigest()
 
 
-def _summary(r: dict) -> dict:
-    return {"outcome": r.get("outcome"), "sim_time_s": float(r.get("sim_time_s") or 0.0),
-            "fuel_used_kg": float(r.get("fuel_used_kg") or 0.0)}
+def _summary(r) -> dict:
+    return {"outcome": str(_get(r, "outcome")), "sim_time_s": float(_get(r, "sim_time_s") or 0.0),
+            "fuel_used_kg": float(_get(r, "fuel_used_kg") or 0.0)}
 
 
 def record(out: pathlib.Path, modes: list[str]) -> int:
@@ -139,7 +150,7 @@ def record(out: pathlib.Path, modes: list[str]) -> int:
             sc = load(scen, overrides, **top)
             if mode == "pure":
                 r = pipeline.run_pure(sc, record=True)
-                arrays = from_history(r["history"])
+                arrays = from_history(_get(r, "history"))
             else:
                 with tempfile.TemporaryDirectory() as tmp:
                     r = runner.run(sc, mode=mode, bag_dir=pathlib.Path(tmp) / "bag")

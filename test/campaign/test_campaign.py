@@ -23,7 +23,7 @@ def _lines(out_dir) -> list[dict]:
     return [json.loads(line) for line in (out_dir / "results.jsonl").read_text().splitlines()]
 
 
-def _replay(row: dict) -> dict:
+def _replay(row: dict):
     """Run a row's replay command through the pure pipeline (the same scenario as the graph would run)."""
     from avrd_bringup import pipeline, scenario
 
@@ -62,7 +62,7 @@ def test_tiny_campaign_on_a_local_cluster_writes_rows_trajectories_and_campaign_
     assert len({x["fuel_used_kg"] for x in rows}) == 3, "different seeds, different runs"
     # the replay command repeats the run exactly
     again = _replay(rows[0])
-    assert again["fuel_used_kg"] == rows[0]["fuel_used_kg"] and again["outcome"] == rows[0]["outcome"]
+    assert again.fuel_used_kg == rows[0]["fuel_used_kg"] and again.outcome == rows[0]["outcome"]
     meta = json.loads((out / "campaign.json").read_text())
     assert meta["runs"] == 3 and meta["campaign_seed"] == 11 and meta["rates"] == [1000.0]
     assert meta["finished"] is not None and meta["wall_time_s"] > 0 and meta["machine"]["cores"] >= 1
@@ -215,12 +215,12 @@ def test_graph_engine_runs_the_ros_graph_and_matches_the_pure_pipeline(tmp_path,
         sc = scenario.load("nominal", ["target.tumble_axis=pitch", "target.tumble_rate_deg_h=1000",
                                        "run.time_limit_s=25"], seed=row["seed"], profile="phase3")
         pure_run = pipeline.run_pure(sc, record=True)
-        pure = tj.from_history(pure_run["history"], dict(graph))
+        pure = tj.from_history(pure_run.history, dict(graph))
         assert len(graph["t"]) == len(pure["t"]) > 10
         for key in ("t", "chase_pos", "chase_q", "target_q", "est_pos", "fuel_used", "firing", "tip_range"):
             np.testing.assert_allclose(graph[key], pure[key], atol=1e-6, err_msg=key)
         np.testing.assert_array_equal(graph["meas_valid"], pure["meas_valid"])
-        assert row["fuel_used_kg"] == pytest.approx(pure_run["fuel_used_kg"], abs=1e-6)
+        assert row["fuel_used_kg"] == pytest.approx(pure_run.fuel_used_kg, abs=1e-6)
 
 
 @pytest.mark.ros

@@ -25,23 +25,23 @@ def pure_run():
 def test_from_history_has_documented_keys_shapes_and_values(pure_run, tmp_path):
     from avrd_bringup import trajectory as tj
 
-    hist = pure_run["history"]
-    traj = tj.from_history(hist, dict(META, outcome=pure_run["outcome"]))
+    hist = pure_run.history
+    traj = tj.from_history(hist, dict(META, outcome=pure_run.outcome))
     assert tj.check(traj) == []
     n = len(hist)
-    assert n > 5 and traj["firing"].shape == (n, 14) and traj["est_pos_cov"].shape == (n, 3, 3)
+    assert n > 5 and traj["firing"].shape == (n, c.N_THRUSTERS) and traj["est_pos_cov"].shape == (n, 3, 3)
     # one row per cycle at the measurement epoch: t0 + 3/30, cycles 37/30 s apart
     assert traj["t"][0] == pytest.approx(c.MEASUREMENT_OFFSET)
     np.testing.assert_allclose(np.diff(traj["t"]), c.CYCLE_DT, atol=1e-9)
     # rows are the history's objects, in order
     k = n // 2
-    np.testing.assert_array_equal(traj["chase_pos"][k], hist[k]["truth"].chase.position)
-    np.testing.assert_array_equal(traj["est_pos"][k], hist[k]["pos"].state[:3])
-    np.testing.assert_array_equal(traj["firing"][k], hist[k]["cmd"].durations)
-    assert traj["meas_valid"].dtype == bool and traj["meas_valid"][k] == hist[k]["meas"].valid
+    np.testing.assert_array_equal(traj["chase_pos"][k], hist[k].truth.chase.position)
+    np.testing.assert_array_equal(traj["est_pos"][k], hist[k].position.state[:3])
+    np.testing.assert_array_equal(traj["firing"][k], hist[k].command.durations)
+    assert traj["meas_valid"].dtype == bool and traj["meas_valid"][k] == hist[k].measurement.valid
     # fuel: zero before the first command, never decreasing, below the run's final total
     assert traj["fuel_used"][0] == 0.0 and np.all(np.diff(traj["fuel_used"]) >= -1e-12)
-    assert 0.0 < traj["fuel_used"][-1] <= pure_run["fuel_used_kg"] + 1e-12
+    assert 0.0 < traj["fuel_used"][-1] <= pure_run.fuel_used_kg + 1e-12
     assert np.all((traj["firing"] >= 0.0) & (traj["firing"] <= c.CYCLE_DT))
     # tip range against the one-vector convention (A(q)ᵀ tip)
     for j in (0, k, n - 1):
@@ -51,7 +51,7 @@ def test_from_history_has_documented_keys_shapes_and_values(pure_run, tmp_path):
     # saved and loaded without pickle, scalars back as Python values
     path = tj.save(tmp_path / "sub" / "run.npz", traj)
     back = tj.load(path)
-    assert back["outcome"] == pure_run["outcome"] and back["seed"] == 42 and back["rate_deg_h"] == 1000.0
+    assert back["outcome"] == pure_run.outcome and back["seed"] == 42 and back["rate_deg_h"] == 1000.0
     for key in tj.ARRAY_KEYS:
         np.testing.assert_array_equal(back[key], traj[key])
     assert [p.name for p in path.parent.iterdir()] == ["run.npz"], "no temporary file left behind"
@@ -60,7 +60,7 @@ def test_from_history_has_documented_keys_shapes_and_values(pure_run, tmp_path):
 def test_check_reports_a_wrong_shape_and_missing_key(pure_run):
     from avrd_bringup import trajectory as tj
 
-    traj = tj.from_history(pure_run["history"][:4], META)
+    traj = tj.from_history(pure_run.history[:4], META)
     traj["firing"] = traj["firing"][:, :13]
     del traj["axis"]
     problems = tj.check(traj)

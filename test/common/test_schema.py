@@ -32,7 +32,10 @@ def test_refusals_name_the_field(data, field):
 
 
 def test_optional_and_set_dotted():
-    assert build(ChaseConfig, {"side_thrust_n": None}).side_thrust_n is None
+    from avrd_common.vehicle import VehicleModel
+
+    assert build(VehicleModel, {"side_thrust_n": None}).side_thrust_n is None
+    assert build(VehicleModel, {"side_thrust_n": 45}).side_thrust_n == 45.0
     d: dict = {}
     set_dotted(d, "chase.fuel_kg", 10)
     assert d == {"chase": {"fuel_kg": 10}}

@@ -6,11 +6,11 @@ import pytest
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.noise_models import attitude_cov as atmcov
 from avrd_common.types import NavMeasurement, ThrusterCommand
 from avrd_estimation.config import AttitudeFilterConfig
 from avrd_estimation.core.attitude_dynamics import prpesa
 from avrd_estimation.core.attitude_filter import AttitudeFilterStage, attitude_error, incrpa, xform
-from avrd_estimation.core.measurement_models import atmcov
 
 T0 = 0.1
 I_DIAG = np.array(c.TARGET_INERTIA_DIAG)
@@ -38,7 +38,7 @@ def test_first_update_with_uninformative_prior_takes_the_measurement():
     """PA = 10 on q: a 90° measurement must come out ≈ 90° (dividing by the norm would give ~70°)."""
     f = AttitudeFilterStage(AttitudeFilterConfig(), T0)
     q_m = qt.from_ypr_deg(0.0, 90.0, 0.0)
-    est = f.on_measurement(_meas(T0, q_m))
+    est = f.update(_meas(T0, q_m))
     assert est.measurement_used and est.valid
     assert qt.angle_between_deg(est.state[:4], q_m) < 0.2
     assert abs(np.linalg.norm(est.state[:4]) - 1.0) < 1e-12
@@ -96,10 +96,10 @@ def test_filter_tracks_a_tumbling_target_and_learns_L():
     errs = []
     for k in range(80):
         d = math.sqrt(v) * rng.normal(size=3)
-        est = f.on_measurement(_meas(t, qt.qmul(q, np.append(d, math.sqrt(1 - d @ d))), atmcov(30.0), cycle=k))
+        est = f.update(_meas(t, qt.qmul(q, np.append(d, math.sqrt(1 - d @ d))), atmcov(30.0), cycle=k))
         assert est.measurement_used
         errs.append(np.linalg.norm(est.state[4:] - L) / np.linalg.norm(L))
-        f.on_command(_cmd(t + 0.6333), t + c.CYCLE_DT)
+        f.propagate(_cmd(t + 0.6333), t + c.CYCLE_DT)
         q = prpesa(np.concatenate([q, L]), np.eye(7), c.CYCLE_DT, i_inv, np.zeros(7), 0.1)[0][:4]
         t += c.CYCLE_DT
     assert errs[-1] < 0.5 * errs[5]
@@ -110,13 +110,13 @@ def test_filter_tracks_a_tumbling_target_and_learns_L():
 
 def test_dead_reckoning_propagates_and_grows_the_covariance():
     f = AttitudeFilterStage(AttitudeFilterConfig(), T0)
-    f.on_measurement(_meas(T0, qt.IDENTITY))
-    f.on_command(_cmd(T0 + 0.6), T0 + c.CYCLE_DT)
+    f.update(_meas(T0, qt.IDENTITY))
+    f.propagate(_cmd(T0 + 0.6), T0 + c.CYCLE_DT)
     tr0 = np.trace(f.cov)
-    est = f.on_measurement(NavMeasurement(cycle=1, t=T0 + c.CYCLE_DT, valid=False, reason="aid out of view"))
+    est = f.update(NavMeasurement(cycle=1, t=T0 + c.CYCLE_DT, valid=False, reason="aid out of view"))
     assert not est.measurement_used and est.valid and "dead reckoning" in est.reason
     assert est.rejected_total == 0
-    f.on_command(_cmd(T0 + c.CYCLE_DT + 0.6), T0 + 2 * c.CYCLE_DT)
+    f.propagate(_cmd(T0 + c.CYCLE_DT + 0.6), T0 + 2 * c.CYCLE_DT)
     assert np.trace(f.cov) > tr0
 
 
@@ -144,7 +144,7 @@ def _bad_inputs():
 def test_bad_measurements_are_refused_counted_and_leave_the_state(label, meas):
     f = AttitudeFilterStage(AttitudeFilterConfig(), T0)
     x0, p0 = f.state, f.cov
-    est = f.on_measurement(meas)
+    est = f.update(meas)
     assert not est.measurement_used
     assert est.rejected_total == 1 and "rejected" in est.reason
     assert np.array_equal(f.state, x0) and np.array_equal(f.cov, p0)
@@ -152,12 +152,12 @@ def test_bad_measurements_are_refused_counted_and_leave_the_state(label, meas):
 
 def test_duplicate_measurement_and_bad_next_epoch_are_refused():
     f = AttitudeFilterStage(AttitudeFilterConfig(), T0)
-    f.on_measurement(_meas(T0, qt.IDENTITY))
+    f.update(_meas(T0, qt.IDENTITY))
     x0, p0 = f.state, f.cov
-    est = f.on_measurement(_meas(T0, qt.from_ypr_deg(30, 0, 0)))
+    est = f.update(_meas(T0, qt.from_ypr_deg(30, 0, 0)))
     assert est.rejected_total == 1 and "duplicate" in est.reason
-    f.on_command(_cmd(T0), T0 - 1.0)
-    f.on_command(_cmd(T0), float("nan"))
+    f.propagate(_cmd(T0), T0 - 1.0)
+    f.propagate(_cmd(T0), float("nan"))
     assert f.rejected_total == 3 and f.epoch == T0
     assert np.array_equal(f.state, x0) and np.array_equal(f.cov, p0)
 

@@ -9,10 +9,10 @@ from scipy.stats import chi2
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
 from avrd_common.geometry import thruster_layout
+from avrd_common.noise_models import position_cov as estcov
 from avrd_common.types import ImuSample, NavMeasurement, ThrusterCommand
 from avrd_estimation.config import PositionFilterConfig
 from avrd_estimation.core import propes
-from avrd_estimation.core.measurement_models import estcov
 from avrd_estimation.core.position_filter import PositionFilterStage, gate_threshold, incorp
 
 T0 = 0.1
@@ -61,11 +61,11 @@ def test_incorp_is_the_textbook_kalman_update():
 def test_gate_uses_p_plus_r_and_counts_rejections():
     f = PositionFilterStage(dataclasses.replace(NO_GG, initial_cov_diag=(0.01,) * 3 + (1e-4,) * 3), LAYOUT, 2000.0, T0)
     # innovation 2 m: 20σ of P_rr alone (P-only test would reject) but 1σ of P + R with R = 4 m²
-    est = f.on_measurement(_meas(T0, (-298.0, 0.0, 0.0)))
+    est = f.update(_meas(T0, (-298.0, 0.0, 0.0)))
     assert est.measurement_used and est.nis < 2.0
-    f.on_command(_cmd(T0 + DELAY), T0 + c.CYCLE_DT)
+    f.propagate(_cmd(T0 + DELAY), T0 + c.CYCLE_DT)
     x0, p0 = f.state, f.cov
-    est = f.on_measurement(_meas(T0 + c.CYCLE_DT, (-250.0, 0.0, 0.0)))  # 25σ of S: ridiculous
+    est = f.update(_meas(T0 + c.CYCLE_DT, (-250.0, 0.0, 0.0)))  # 25σ of S: ridiculous
     assert not est.measurement_used and "gated" in est.reason and est.rejected_total == 1
     assert est.nis > gate_threshold(0.999)
     assert np.array_equal(f.state, x0) and np.array_equal(f.cov, p0)
@@ -75,7 +75,7 @@ def test_free_drift_is_phi_p_phit_plus_q():
     cfg = dataclasses.replace(NO_GG, initial_state=(-100.0, 5.0, 0.0, 0.2, -0.1, 0.05))
     f = PositionFilterStage(cfg, LAYOUT, 2000.0, T0)
     p0 = f.cov
-    f.on_command(_cmd(T0 + DELAY), T0 + 2.0)
+    f.propagate(_cmd(T0 + DELAY), T0 + 2.0)
     phi = np.eye(6)
     phi[:3, 3:] = 2.0 * np.eye(3)
     q = np.diag([cfg.q_position_m2] * 3 + [cfg.q_velocity_m2s2] * 3) * (2.0 / c.CYCLE_DT)
@@ -87,9 +87,9 @@ def test_thrust_is_rotated_by_the_imu_attitude_and_uses_mass():
     q_yaw90 = qt.from_ypr_deg(90.0, 0.0, 0.0)  # chase +x along primary +y
     cfg = dataclasses.replace(NO_GG, initial_state=(-100.0, 0.0, 0.0, 0.0, 0.0, 0.0))
     f = PositionFilterStage(cfg, LAYOUT, 2000.0, T0)
-    f.on_measurement(_meas(T0, (-100.0, 0.0, 0.0), valid=False, q=q_yaw90))
+    f.update(_meas(T0, (-100.0, 0.0, 0.0), valid=False, q=q_yaw90))
     p_before = f.cov
-    f.on_command(_cmd(T0 + DELAY, {0: 0.5}), T0 + c.CYCLE_DT)  # thruster 1: +x body, 360 N
+    f.propagate(_cmd(T0 + DELAY, {0: 0.5}), T0 + c.CYCLE_DT)  # thruster 1: +x body, 360 N
     dv = 360.0 * 0.5 / (2000.0 - 0.5 * c.FUEL_PER_IMPULSE * 360.0 * 0.5)
     assert np.allclose(f.state[3:], [0.0, dv, 0.0], atol=1e-9)
     t_after = c.CYCLE_DT - DELAY - 0.5  # coasting after the burn
@@ -104,11 +104,11 @@ def test_thrust_is_rotated_by_the_imu_attitude_and_uses_mass():
 
 def test_a_firing_straddling_two_intervals_is_integrated_and_correlated():
     f = PositionFilterStage(NO_GG, LAYOUT, 2000.0, T0)
-    f.on_measurement(_meas(T0, valid=False))
-    f.on_command(_cmd(T0 + DELAY, {13: 1.2}), T0 + c.CYCLE_DT)  # thruster 14 (−x) fires 1.2 s
+    f.update(_meas(T0, valid=False))
+    f.propagate(_cmd(T0 + DELAY, {13: 1.2}), T0 + c.CYCLE_DT)  # thruster 14 (−x) fires 1.2 s
     assert len(f._aug) == 1  # its error is carried into the next interval
-    f.on_measurement(_meas(T0 + c.CYCLE_DT, valid=False))
-    f.on_command(_cmd(T0 + c.CYCLE_DT + DELAY), T0 + 2 * c.CYCLE_DT)
+    f.update(_meas(T0 + c.CYCLE_DT, valid=False))
+    f.propagate(_cmd(T0 + c.CYCLE_DT + DELAY), T0 + 2 * c.CYCLE_DT)
     assert f._aug == []
     m_mean = 2000.0 - 0.5 * c.FUEL_PER_IMPULSE * 360.0 * 1.2
     assert math.isclose(f.state[3], -360.0 * 1.2 / m_mean, rel_tol=1e-6)
@@ -126,8 +126,8 @@ def test_propes_covariance_matches_monte_carlo():
     f = PositionFilterStage(cfg, LAYOUT, 2000.0, T0)
     for k in range(2):
         tk = T0 + k * c.CYCLE_DT
-        f.on_measurement(_meas(tk, valid=False, q=q_c))
-        f.on_command(_cmd(tk + DELAY, cmds[k]), tk + c.CYCLE_DT)
+        f.update(_meas(tk, valid=False, q=q_c))
+        f.propagate(_cmd(tk + DELAY, cmds[k]), tk + c.CYCLE_DT)
     rng = np.random.default_rng(31)
     rot = qt.dcm(q_c).T
     sig, mis = cfg.thrust_sigmas(), math.radians(3.0)
@@ -158,7 +158,7 @@ def test_gravity_gradient_in_the_mean():
     n = c.MEAN_MOTION
     cfg = PositionFilterConfig(initial_state=(0.0, 0.0, 100.0, 0.0, 0.0, 0.0), orbit_epoch_s=T0)
     f = PositionFilterStage(cfg, LAYOUT, 2000.0, T0)
-    f.on_command(_cmd(T0 + DELAY), T0 + 10.0)
+    f.propagate(_cmd(T0 + DELAY), T0 + 10.0)
     # radial offset: a = 2 n² z outward (t ≪ 1/n): z(t) ≈ z0 (1 + n² t²)
     assert math.isclose(f.state[2], 100.0 * (1.0 + n * n * 100.0), rel_tol=1e-6)
     assert math.isclose(f.state[5], 100.0 * 2 * n * n * 10.0, rel_tol=1e-3)
@@ -174,8 +174,8 @@ def test_filter_converges_on_consistent_measurements():
         t = T0 + k * c.CYCLE_DT
         r = estcov(np.linalg.norm(truth), qt.IDENTITY)
         z = truth + np.linalg.cholesky(r) @ rng.normal(size=3)
-        est = f.on_measurement(_meas(t, z, r, cycle=k))
-        f.on_command(_cmd(t + DELAY), t + c.CYCLE_DT)
+        est = f.update(_meas(t, z, r, cycle=k))
+        f.propagate(_cmd(t + DELAY), t + c.CYCLE_DT)
     e = est.state[:3] - truth
     assert e @ np.linalg.solve(est.cov[:3, :3], e) < chi2.ppf(0.999, 3)
     assert np.sqrt(est.cov[1, 1]) < 0.5 * np.sqrt(r[1, 1]) and est.rejected_total == 0  # it averages
@@ -200,7 +200,7 @@ def _bad_measurements():
 def test_bad_measurements_are_refused_counted_and_leave_the_state(label, meas):
     f = PositionFilterStage(PositionFilterConfig(), LAYOUT, 2000.0, T0)
     x0, p0 = f.state, f.cov
-    est = f.on_measurement(meas)
+    est = f.update(meas)
     assert not est.measurement_used and est.rejected_total == 1 and "rejected" in est.reason
     assert np.array_equal(f.state, x0) and np.array_equal(f.cov, p0)
 
@@ -208,11 +208,11 @@ def test_bad_measurements_are_refused_counted_and_leave_the_state(label, meas):
 def test_bad_imu_is_refused_and_the_last_attitude_kept():
     f = PositionFilterStage(NO_GG, LAYOUT, 2000.0, T0)
     q = qt.from_ypr_deg(90.0, 0.0, 0.0)
-    f.on_measurement(_meas(T0, valid=False, q=q))
-    f.on_command(_cmd(T0 + DELAY), T0 + c.CYCLE_DT)
-    est = f.on_measurement(_meas(T0 + c.CYCLE_DT, valid=False, q=q * 1.1))  # non-unit
+    f.update(_meas(T0, valid=False, q=q))
+    f.propagate(_cmd(T0 + DELAY), T0 + c.CYCLE_DT)
+    est = f.update(_meas(T0 + c.CYCLE_DT, valid=False, q=q * 1.1))  # non-unit
     assert est.rejected_total == 1 and "IMU refused" in est.reason
-    f.on_command(_cmd(T0 + c.CYCLE_DT + DELAY, {0: 0.5}), T0 + 2 * c.CYCLE_DT)
+    f.propagate(_cmd(T0 + c.CYCLE_DT + DELAY, {0: 0.5}), T0 + 2 * c.CYCLE_DT)
     assert f.state[4] > 0.08 and abs(f.state[3]) < 1e-12  # still thrusting along primary +y
 
 
@@ -223,21 +223,21 @@ def test_bad_imu_is_refused_and_the_last_attitude_kept():
 )
 def test_bad_commands_are_refused_but_time_still_moves(durations, t_cmd):
     f = PositionFilterStage(NO_GG, LAYOUT, 2000.0, T0)
-    f.on_measurement(_meas(T0, valid=False))
-    f.on_command(ThrusterCommand(cycle=0, t=t_cmd, durations=durations), T0 + c.CYCLE_DT)
+    f.update(_meas(T0, valid=False))
+    f.propagate(ThrusterCommand(cycle=0, t=t_cmd, durations=durations), T0 + c.CYCLE_DT)
     assert f.rejected_total == 1 and f.epoch == T0 + c.CYCLE_DT
     assert f.mass == 2000.0 and np.allclose(f.state, NO_GG.initial_state)  # nothing fired
-    est = f.on_measurement(_meas(T0 + c.CYCLE_DT, valid=False))
+    est = f.update(_meas(T0 + c.CYCLE_DT, valid=False))
     assert "command refused" in est.reason
 
 
 def test_bad_next_epoch_and_duplicates_leave_the_state():
     f = PositionFilterStage(PositionFilterConfig(), LAYOUT, 2000.0, T0)
-    f.on_measurement(_meas(T0))
+    f.update(_meas(T0))
     x0, p0 = f.state, f.cov
-    assert "duplicate" in f.on_measurement(_meas(T0)).reason
-    f.on_command(_cmd(T0 + DELAY), T0)
-    f.on_command(_cmd(T0 + DELAY), float("inf"))
+    assert "duplicate" in f.update(_meas(T0)).reason
+    f.propagate(_cmd(T0 + DELAY), T0)
+    f.propagate(_cmd(T0 + DELAY), float("inf"))
     assert f.rejected_total == 3 and f.epoch == T0
     assert np.array_equal(f.state, x0) and np.array_equal(f.cov, p0)
 
@@ -247,9 +247,9 @@ def test_dead_reckoning_grows_the_covariance():
     traces = []
     for k in range(5):
         t = T0 + k * c.CYCLE_DT
-        est = f.on_measurement(_meas(t, valid=k == 0))
+        est = f.update(_meas(t, valid=k == 0))
         traces.append(np.trace(est.cov))
-        f.on_command(_cmd(t + DELAY, {6: 0.4}), t + c.CYCLE_DT)
+        f.propagate(_cmd(t + DELAY, {6: 0.4}), t + c.CYCLE_DT)
     assert np.all(np.diff(traces) > 0) and "dead reckoning" in est.reason
 
 
@@ -263,7 +263,7 @@ def test_constructor_refuses_bad_arguments():
 def test_firing_before_any_imu_sample_adds_isotropic_uncertainty_and_no_mean():
     f = PositionFilterStage(NO_GG, LAYOUT, 2000.0, T0)
     p0 = f.cov
-    f.on_command(_cmd(T0 + DELAY, {0: 0.5}), T0 + c.CYCLE_DT)
+    f.propagate(_cmd(T0 + DELAY, {0: 0.5}), T0 + c.CYCLE_DT)
     assert np.allclose(f.state[3:], 0.0)
     dv = np.diag(f.cov - p0)[3:] - NO_GG.q_velocity_m2s2
     assert np.allclose(dv, dv[0]) and dv[0] > (360.0 * 0.5 / 2000.0) ** 2 * 0.99

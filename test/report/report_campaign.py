@@ -8,6 +8,8 @@ import pathlib
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from avrd_common.constants import N_THRUSTERS
+
 
 def _row(profile, axis, rate, index, outcome, t, fuel, mis=None, status="ok", traj=None, error=""):
     run_id = f"{profile}-{axis}-{rate}-{index:03d}"
@@ -61,7 +63,7 @@ def synthetic_trajectory(path: pathlib.Path, outcome: str, n: int = 40, seed: in
     est_pos = chase_pos + rng.normal(0.0, 0.3, (n, 3))
     cov = np.repeat(np.diag([0.09, 0.04, 0.04])[None], n, axis=0)
     meas_valid = (np.arange(n) // 5) % 2 == 0
-    firing = np.where(rng.random((n, 14)) < 0.2, rng.uniform(0.0, 1.0, (n, 14)), 0.0)
+    firing = np.where(rng.random((n, N_THRUSTERS)) < 0.2, rng.uniform(0.0, 1.0, (n, N_THRUSTERS)), 0.0)
     np.savez_compressed(
         path, t=t, chase_pos=chase_pos, chase_vel=np.gradient(chase_pos, t, axis=0), chase_q=target_q,
         target_q=target_q, est_pos=est_pos, est_pos_cov=cov, meas_valid=meas_valid,

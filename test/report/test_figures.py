@@ -6,9 +6,9 @@ import pytest
 from report_campaign import ROWS, synthetic_trajectory
 from scipy.spatial.transform import Rotation
 
-from avrd_bringup import figures
-from avrd_bringup.report import PAPER_TABLE_IV2, clean_row, summarise
+from avrd_bringup.report import PAPER_TABLE_IV2, clean_row, figures, summarise
 from avrd_common import geometry
+from avrd_common.constants import N_THRUSTERS
 from avrd_common.quaternion import rotate_to_primary
 
 
@@ -49,7 +49,7 @@ def test_load_trajectory_tolerates_bad_files(tmp_path):
     good = tmp_path / "good.npz"
     synthetic_trajectory(good, "docked", n=12)
     traj, why = figures.load_trajectory(good)
-    assert why == "" and traj.t.shape == (12,) and traj.firing.shape == (12, 14) and traj.outcome == "docked"
+    assert why == "" and traj.t.shape == (12,) and traj.firing.shape == (12, N_THRUSTERS) and traj.outcome == "docked"
     bad_shape = tmp_path / "bad_shape.npz"
     np.savez(bad_shape, t=np.arange(5.0), chase_pos=np.zeros((4, 3)), firing=np.zeros((5, 3)))
     traj, why = figures.load_trajectory(bad_shape)

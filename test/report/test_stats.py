@@ -8,6 +8,7 @@ import pytest
 from report_campaign import ROWS
 
 from avrd_bringup.report import POOLED, clean_row, summarise, wilson_interval
+from avrd_common.stats import Z95
 
 
 def wilson_by_roots(k: int, n: int, z: float) -> tuple[float, float]:
@@ -29,14 +30,14 @@ def test_wilson_hand_computed_case():
 @pytest.mark.parametrize("k,n", [(1, 3), (7, 9), (13, 40), (2, 2), (0, 5)])
 def test_wilson_matches_quadratic_roots(k, n):
     lo, hi = wilson_interval(k, n)
-    rlo, rhi = wilson_by_roots(k, n, 1.959964)
+    rlo, rhi = wilson_by_roots(k, n, Z95)
     assert lo == pytest.approx(max(rlo, 0.0), abs=1e-9)
     assert hi == pytest.approx(min(rhi, 1.0), abs=1e-9)
     assert 0.0 <= lo <= k / n <= hi <= 1.0
 
 
 def test_wilson_ends_and_bad_input():
-    z = 1.959964
+    z = Z95
     assert wilson_interval(0, 8) == (0.0, pytest.approx(z * z / (8 + z * z)))
     assert wilson_interval(8, 8) == (pytest.approx(8 / (8 + z * z)), 1.0)
     assert wilson_interval(0, 0) == (0.0, 1.0)
@@ -72,7 +73,7 @@ def test_summarise_pooled_cells(profile, rate):
     assert s["crashed"] == sum(r["outcome"] == "crashed" for r in ok)
     assert s["failed_or_timeout"] == sum(r["status"] != "ok" for r in cell)
     assert s["success_rate"] == pytest.approx(len(docked) / len(ok))
-    lo, hi = wilson_by_roots(len(docked), len(ok), 1.959964)
+    lo, hi = wilson_by_roots(len(docked), len(ok), Z95)
     assert s["success_lo"] == pytest.approx(max(lo, 0.0), abs=1e-9)
     assert s["success_hi"] == pytest.approx(min(hi, 1.0), abs=1e-9)
     assert s["not_docked_280"] == len(late)

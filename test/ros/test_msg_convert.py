@@ -6,8 +6,8 @@ pytestmark = pytest.mark.ros
 
 
 def test_estimates_round_trip():
-    from avrd_common import msg_convert as mc
     from avrd_common import types as ty
+    from avrd_ros import msg_convert as mc
 
     rng = np.random.default_rng(0)
     p = ty.PositionEstimate(4, 5.1, rng.normal(size=6), rng.normal(size=(6, 6)), True, 3, 1.5, True, "")
@@ -21,7 +21,7 @@ def test_estimates_round_trip():
 
 def test_cycle_truth_and_command_round_trip():
     from avrd_bringup import scenario
-    from avrd_common import msg_convert as mc
+    from avrd_ros import msg_convert as mc
     from avrd_sim.stage import make_truth
 
     truth = make_truth(scenario.load("nominal").as_dict())

@@ -26,8 +26,8 @@ def test_run_status_state_is_read_from_the_bytes(state):
     from rclpy.serialization import serialize_message
 
     from avrd_bringup.tfpack import run_status_state
-    from avrd_common.msg_convert import header
     from avrd_msgs.msg import RunStatus
+    from avrd_ros.msg_convert import header
 
     msg = RunStatus(header=header(3.0), cycle=7, state=state, outcome="docked", detail="x" * 13)
     assert run_status_state(serialize_message(msg)) == state

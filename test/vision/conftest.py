@@ -7,8 +7,8 @@ import pytest
 from avrd_common.geometry import Geometry
 from avrd_vision.config import VisionConfig
 from avrd_vision.core.camera import make_camera
-from avrd_vision.core.table_iv1 import place_chase, pointing_attitude, static_cycle
 from avrd_vision.core.visibility import lamp_visibility
+from avrd_vision.scenes import place_chase, pointing_attitude, static_cycle
 
 
 @pytest.fixture
@@ -37,3 +37,16 @@ def random_scene(range_m: float, geometry: Geometry, rng: np.random.Generator, h
         if lamp_visibility([1, 2, 3], x, q_c, q_t, geometry, cam, 2.0)[0].all():
             return x, q_c, q_t
     raise RuntimeError(f"no visible placement at {range_m} m")
+
+
+def process(stage, cycle, keep_images: bool = False):
+    """One cycle through the stage's two objects (camera sensor → flight software), keeping all four frames.
+
+    Returns (measurement, the four frames or None), as the stage's ``step`` would measure it.
+    """
+    from avrd_vision.core.pipeline import annotate
+
+    frames = stage.sensor.step(cycle, keep_all=keep_images)
+    meas = stage.measurer.step(frames)
+    annotate(meas, frames)
+    return meas, (frames.images if keep_images else None)

@@ -2,12 +2,13 @@
 import dataclasses
 
 import numpy as np
+from conftest import process
 
 from avrd_common.geometry import Geometry
 from avrd_vision.config import VisionConfig
 from avrd_vision.core.exposure import AutoExposure
-from avrd_vision.core.pipeline import VisionPipeline
-from avrd_vision.core.table_iv1 import pointing_attitude, static_cycle
+from avrd_vision.core.pipeline import VisionStage
+from avrd_vision.scenes import pointing_attitude, static_cycle
 
 
 def test_controller_halves_on_saturation_and_recovers_in_the_dark():
@@ -32,8 +33,8 @@ def test_close_lamps_saturate_without_the_iris_and_are_measured_with_it():
     results = {}
     for auto in (False, True):
         cfg = dataclasses.replace(VisionConfig(), auto_exposure=auto)
-        pipe = VisionPipeline(cfg, Geometry(), seed=3)
-        out = [pipe.process(_close_cycle(k, 1.2333 * k))[0] for k in range(8)]
+        pipe = VisionStage(cfg, Geometry(), seed=3)
+        out = [process(pipe, _close_cycle(k, 1.2333 * k))[0] for k in range(8)]
         results[auto] = out
     centre = {auto: [m.centroids[0] for m in out] for auto, out in results.items()}  # flash 0 images lamp 2
     assert all(c.reason == "saturated" for c in centre[False]), [c.reason for c in centre[False]]

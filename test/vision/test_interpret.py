@@ -12,7 +12,11 @@ from scipy.spatial.transform import Rotation
 
 from avrd_common.quaternion import angle_between_deg, dcm, qmul
 from avrd_vision.core.camera import make_camera
-from avrd_vision.core.interpret import atitud, interpret, jacobian, mprove, p3p, predict
+from avrd_vision.core.interpretation import interpret
+from avrd_vision.core.interpretation.atitud import atitud
+from avrd_vision.core.interpretation.mprove import mprove
+from avrd_vision.core.interpretation.p3p import p3p
+from avrd_vision.core.interpretation.projection import jacobian, predict
 
 
 def _uv(x, q_c, q_t, geometry, f):

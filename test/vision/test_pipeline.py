@@ -1,4 +1,4 @@
-"""VisionPipeline: end-to-end accuracy, determinism, invalid cases, motion compensation, speed."""
+"""VisionStage: end-to-end accuracy, determinism, invalid cases, motion compensation, speed."""
 from __future__ import annotations
 
 import time
@@ -6,25 +6,25 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import facing_scene, random_scene
+from conftest import facing_scene, process, random_scene
 
 from avrd_common.constants import FLASH_DT
 from avrd_common.quaternion import angle_between_deg, dcm, integrate_body_rate
 from avrd_common.schema import ConfigError, build
 from avrd_common.types import ChaseTruth, CycleInput, FlashTruth, ImuSample, TargetTruth
 from avrd_vision.config import VisionConfig
-from avrd_vision.core.pipeline import VisionPipeline
-from avrd_vision.core.table_iv1 import static_cycle
+from avrd_vision.core.pipeline import VisionStage
+from avrd_vision.scenes import static_cycle
 
 
 def test_measurement_close_to_truth(geometry, config):
-    pipe = VisionPipeline(config, geometry, seed=1)
+    pipe = VisionStage(config, geometry, seed=1)
     rng = np.random.default_rng(0)
     for range_m in (8.0, 60.0, 250.0):
         lens = "long" if range_m > 15 else "short"
         x, q_c, q_t = random_scene(range_m, geometry, rng)
-        pipe.set_attitude_prior(0.1, q_t)
-        meas, images = pipe.process(static_cycle(x, q_c, q_t, lens), keep_images=True)
+        pipe.measurer.set_attitude_prior(0.1, q_t)
+        meas, images = process(pipe, static_cycle(x, q_c, q_t, lens), keep_images=True)
         assert meas.valid, meas.reason
         assert meas.t == pytest.approx(3 * FLASH_DT)
         assert len(images) == 4 and images[0].shape == (480, 640) and images[0].dtype == np.uint8
@@ -40,8 +40,8 @@ def test_deterministic_per_seed(geometry, config):
     cycles = [facing_scene(r, geometry, cycle=i, t0=1.2333 * i) for i, r in enumerate((200.0, 150.0, 100.0))]
 
     def run(seed):
-        pipe = VisionPipeline(config, geometry, seed)
-        return [pipe.process(c, keep_images=True) for c in cycles]
+        pipe = VisionStage(config, geometry, seed)
+        return [process(pipe, c, keep_images=True) for c in cycles]
 
     a, b, c = run(7), run(7), run(8)
     for (ma, ia), (mb, ib) in zip(a, b, strict=True):
@@ -51,15 +51,15 @@ def test_deterministic_per_seed(geometry, config):
 
 
 def test_line128_images(geometry, config):
-    pipe = VisionPipeline(replace(config, camera="line128"), geometry, seed=2)
-    meas, images = pipe.process(facing_scene(100.0, geometry), keep_images=True)
+    pipe = VisionStage(replace(config, camera="line128"), geometry, seed=2)
+    meas, images = process(pipe, facing_scene(100.0, geometry), keep_images=True)
     assert meas.valid, meas.reason
     assert images[3].shape == (128, 170)
 
 
 def test_clutter_still_measures(geometry, config):
-    pipe = VisionPipeline(replace(config, clutter=True), geometry, seed=3)
-    meas, images = pipe.process(facing_scene(40.0, geometry), keep_images=True)
+    pipe = VisionStage(replace(config, clutter=True), geometry, seed=3)
+    meas, images = process(pipe, facing_scene(40.0, geometry), keep_images=True)
     assert meas.valid, meas.reason
     assert np.count_nonzero(images[0] > config.background_dn + 10) > 100  # the silhouette is there
     assert np.linalg.norm(meas.chase_position - facing_scene(40.0, geometry).flashes[3].chase.position) < 0.5
@@ -81,7 +81,7 @@ def _nan_cycle(geometry):
     ],
 )
 def test_bad_input_is_invalid_not_an_exception(geometry, config, make, reason):
-    meas, images = VisionPipeline(config, geometry, 0).process(make(geometry), keep_images=True)
+    meas, images = process(VisionStage(config, geometry, 0), make(geometry), keep_images=True)
     assert not meas.valid and meas.reason.startswith(reason)
     assert images is None
 
@@ -89,7 +89,7 @@ def test_bad_input_is_invalid_not_an_exception(geometry, config, make, reason):
 def test_lamp_behind_camera_or_out_of_view(geometry, config):
     cyc = facing_scene(50.0, geometry)
     away = static_cycle(cyc.flashes[0].chase.position, np.array([0.0, 0, 0, 1.0]), np.array([0.0, 0, 0, 1]), "long")
-    meas, _ = VisionPipeline(config, geometry, 0).process(away)  # chase x points away from the target
+    meas, _ = process(VisionStage(config, geometry, 0), away)  # chase x points away from the target
     assert not meas.valid
     assert meas.reason == "lamp 2 (flash 0) invalid: no blob (lamp behind camera)"
     assert np.all(np.isnan(meas.chase_position))
@@ -114,9 +114,9 @@ def test_motion_compensation_removes_drift(geometry, config):
     q_t = base.flashes[3].target.attitude
     errs = {}
     for on in (True, False):
-        pipe = VisionPipeline(replace(config, motion_compensation=on), geometry, seed=4)
-        pipe.set_attitude_prior(0.1, q_t)
-        meas, _ = pipe.process(cyc)
+        pipe = VisionStage(replace(config, motion_compensation=on), geometry, seed=4)
+        pipe.measurer.set_attitude_prior(0.1, q_t)
+        meas, _ = process(pipe, cyc)
         assert meas.valid, meas.reason
         e_body = dcm(cyc.imu.attitude) @ (meas.chase_position - truth)
         errs[on] = (np.linalg.norm(e_body), angle_between_deg(meas.target_attitude, q_t))
@@ -138,11 +138,11 @@ def test_speed_one_cycle(geometry, config):
     rng = np.random.default_rng(5)
     cycles = [static_cycle(*random_scene(r, geometry, rng), "long") for r in rng.uniform(20, 280, 60)]
     for clutter in (False, True):
-        pipe = VisionPipeline(replace(config, clutter=clutter), geometry, seed=5)
+        pipe = VisionStage(replace(config, clutter=clutter), geometry, seed=5)
         for c in cycles[:5]:
-            pipe.process(c)
+            process(pipe, c)
         t = time.perf_counter()
-        n_valid = sum(pipe.process(c)[0].valid for c in cycles)
+        n_valid = sum(process(pipe, c)[0].valid for c in cycles)
         ms = (time.perf_counter() - t) / len(cycles) * 1e3
         print(f"\nvision cycle (4 frames 640x480, clutter={clutter}): {ms:.2f} ms, {n_valid}/{len(cycles)} valid")
         assert n_valid > 0.8 * len(cycles)

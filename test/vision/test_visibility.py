@@ -7,8 +7,8 @@ import numpy as np
 
 from avrd_common.quaternion import from_ypr_deg
 from avrd_vision.core.camera import make_camera
-from avrd_vision.core.table_iv1 import pointing_attitude
 from avrd_vision.core.visibility import lamp_visibility, segment_hits_cylinder
+from avrd_vision.scenes import pointing_attitude
 
 IDENT = np.array([0.0, 0.0, 0.0, 1.0])
 

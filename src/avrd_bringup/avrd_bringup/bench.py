@@ -8,7 +8,6 @@ like with like. Targets (issue 2): ≥ 100× single, ≥ 60× multi, graph ≤ 2
 """
 from __future__ import annotations
 
-import json
 import tempfile
 from typing import Any
 
@@ -19,30 +18,29 @@ def measure(scenario, repeats: int = 3) -> dict[str, Any]:
     pipeline.run_pure(scenario)  # warm-up: imports, caches (the same code then runs in the graph)
     pure = pipeline.run_pure(scenario)
     out: dict[str, Any] = {
-        "scenario": scenario.name, "seed": scenario.seed, "outcome": pure["outcome"], "sim_time_s": pure["sim_time_s"],
-        "cycles": pure["cycles"], "pure": {"wall_s": pure["wall_time_s"], "rtf": pure["realtime_factor"],
-                                           "per_cycle_ms": {k: v * 1e3 for k, v in
-                                                            pure["wall_per_cycle_by_stage_s"].items()}},
+        "scenario": scenario.name, "seed": scenario.seed, "outcome": pure.outcome.value, "sim_time_s": pure.sim_time_s,
+        "cycles": pure.cycles, "pure": {"wall_s": pure.wall_time_s, "rtf": pure.realtime_factor,
+                                        "per_cycle_ms": dict(pure.busy_per_cycle_ms_by_stage)},
     }
     with tempfile.TemporaryDirectory() as tmp:
         for mode in ("single", "multi"):
             runs = [runner.run(scenario, mode=mode, bag_dir=f"{tmp}/{mode}{i}") for i in range(repeats)]
             # the median run by loop time: 2 cores shared by up to 6 processes make single figures noisy
-            runs.sort(key=lambda r: r.get("loop_wall_s") or float("inf"))
+            runs.sort(key=lambda r: r.loop_wall_s or float("inf"))
             r = runs[len(runs) // 2]
-            loop = r.get("loop_wall_s") or float("nan")
+            loop = r.loop_wall_s or float("nan")
             out[mode] = {
-                "outcome": r["outcome"], "wall_s": r["wall_time_s"], "loop_wall_s": loop,
-                "rtf_full_run": r["sim_time_s"] / r["wall_time_s"], "rtf_loop": r["sim_time_s"] / loop,
-                "loop_per_cycle_ms": 1e3 * loop / max(r.get("cycles") or 1, 1),
-                "graph_over_pure": loop / pure["wall_time_s"],
-                "same_fuel_as_pure": abs(r["fuel_used_kg"] - pure["fuel_used_kg"]) < 1e-6,
+                "outcome": r.outcome.value, "wall_s": r.wall_time_s, "loop_wall_s": loop,
+                "rtf_full_run": r.sim_time_s / r.wall_time_s, "rtf_loop": r.sim_time_s / loop,
+                "loop_per_cycle_ms": 1e3 * loop / max(r.cycles or 1, 1),
+                "graph_over_pure": loop / pure.wall_time_s,
+                "same_fuel_as_pure": r.fuel_used_kg == pure.fuel_used_kg,
                 "repeats": repeats,
-                "loop_wall_s_all": [x.get("loop_wall_s") for x in runs],
-                "wall_s_all": sorted(x["wall_time_s"] for x in runs),
+                "loop_wall_s_all": [x.loop_wall_s for x in runs],
+                "wall_s_all": sorted(x.wall_time_s for x in runs),
             }
-            if "busy_per_cycle_ms_by_node" in r:
-                out[mode]["busy_per_cycle_ms_by_node"] = r["busy_per_cycle_ms_by_node"]
+            if r.busy_per_cycle_ms_by_stage:
+                out[mode]["busy_per_cycle_ms_by_node"] = r.busy_per_cycle_ms_by_stage
     from .campaign import throughput
 
     out["campaign"] = throughput(runs=4, workers=2)
@@ -74,14 +72,3 @@ def print_table(m: dict[str, Any]) -> None:
         print("campaign throughput (graph engine, short_oracle runs, 2 workers): "
               + ", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}" for k, v in c.items()
                           if not isinstance(v, (dict, list))))
-
-
-def main(args) -> int:
-    from .cli import _load
-
-    m = measure(_load(args))
-    if args.json:
-        print(json.dumps(m, default=float))
-    else:
-        print_table(m)
-    return 0

@@ -21,7 +21,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from avrd_common import topics as tp
-from avrd_common.ros_node import LOCKSTEP_QOS
+from avrd_ros.node_base import LOCKSTEP_QOS
 
 from .tfpack import run_status_state, transform_stamped_to_tf_message
 

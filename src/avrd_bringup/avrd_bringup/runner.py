@@ -19,58 +19,28 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 from avrd_common import topics as tp
-from avrd_common.profile import has_attitude_filter
+from avrd_common.outcomes import Outcome
+from avrd_common.wiring import Wiring
 
+from .assembly import node_parameter
 from .isolation import domain_lease, ros_env
+from .results import RunResult
 from .scenario import Scenario
 
 ROOT = pathlib.Path(os.environ.get("AVRD_ROOT", pathlib.Path.cwd()))
 
 
-@dataclass(frozen=True)
-class NodeSpec:
-    name: str
-    module: str
-    cls: str
-
-
-def node_specs(sc: dict[str, Any]) -> list[NodeSpec]:
-    specs = [
-        NodeSpec(tp.SIM, "avrd_sim.node", "SimNode"),
-        NodeSpec(tp.VISION, "avrd_vision.node", "VisionNode"),
-        NodeSpec(tp.POSITION, "avrd_estimation.position_node", "PositionFilterNode"),
-    ]
-    if has_attitude_filter(sc["profile"]):
-        specs.append(NodeSpec(tp.ATTITUDE, "avrd_estimation.attitude_node", "AttitudeFilterNode"))
-    specs.append(NodeSpec(tp.GUIDANCE, "avrd_guidance.node", "GuidanceNode"))
-    return specs
-
-
-def expected_graph(sc: dict[str, Any]) -> dict[str, list[int]]:
-    """Endpoints the sim waits to see before cycle 0: (publishers, subscribers) per lockstep topic."""
-    oracle = sc["guidance_mode"] == "oracle"
-    att = has_attitude_filter(sc["profile"])
-    g = 0 if oracle else 1
-    graph = {
-        tp.CYCLE_TRUTH: [1, 2 + (1 if oracle else 0)],
-        tp.MEASUREMENT: [1, 3 + (1 if att else 0) + g],
-        tp.POSITION_ESTIMATE: [1, 2 + g],
-        tp.THRUSTER_COMMAND: [1, 3 + (1 if att else 0)],
-        tp.RUN_STATUS: [1, 1],
-    }
-    if att:
-        graph[tp.ATTITUDE_ESTIMATE] = [1, 3 + g]  # + vision (pose prior)
-    return graph
-
-
-def runtime_scenario(scenario: Scenario) -> dict[str, Any]:
-    sc = scenario.as_dict()
-    sc["_graph"] = expected_graph(sc)
-    return sc
+NODE_MODULES: dict[str, tuple[str, str]] = {  # node name: (module, class)
+    tp.SIM: ("avrd_sim.node", "SimNode"),
+    tp.VISION: ("avrd_vision.node", "VisionNode"),
+    tp.POSITION: ("avrd_estimation.position_node", "PositionFilterNode"),
+    tp.ATTITUDE: ("avrd_estimation.attitude_node", "AttitudeFilterNode"),
+    tp.GUIDANCE: ("avrd_guidance.node", "GuidanceNode"),
+}
+"""Where each node lives; ``python -m <module> SCENARIO.json DOMAIN`` runs one in its own process."""
 
 
 def default_bag_dir(scenario: Scenario) -> pathlib.Path:
@@ -78,9 +48,9 @@ def default_bag_dir(scenario: Scenario) -> pathlib.Path:
     return ROOT / "bags" / f"{scenario.name}-seed{scenario.seed}-{stamp}"
 
 
-def _make_node(spec: NodeSpec, sc: dict[str, Any], context):
-    cls = getattr(importlib.import_module(spec.module), spec.cls)
-    return cls(sc, context=context)
+def _make_node(name: str, sc: dict[str, Any], context):
+    module, cls = NODE_MODULES[name]
+    return getattr(importlib.import_module(module), cls)(sc, context=context)
 
 
 _INTERRUPTED = {"flag": False}
@@ -113,21 +83,25 @@ def _check_interrupt() -> None:
         raise KeyboardInterrupt
 
 
+def _aborted(detail: str, **known: Any) -> RunResult:
+    return RunResult(state="aborted", outcome=Outcome.ABORTED, detail=detail, **known)
+
+
 def run(
     scenario: Scenario,
     mode: str = "single",
     bag_dir: pathlib.Path | None = None,
     on_status: Callable[[dict[str, Any]], None] | None = None,
     kill_node: tuple[str, float, int] | None = None,
-) -> dict[str, Any]:
-    """Run the graph to an outcome; returns the summary (the ``--json`` object).
+) -> RunResult:
+    """Run the graph to an outcome; returns the summary (``RunResult.to_json()`` is the ``--json`` object).
 
     ``kill_node=(name, after_cycles, signal)`` (multi mode, for fault tests): send that node's process ``signal``
     (SIGKILL: it dies; SIGSTOP: it stops answering) once ``after_cycles`` cycles have run.
     """
     if mode not in ("single", "multi"):
         raise ValueError(f"mode must be 'single' or 'multi', got {mode!r}")
-    sc = runtime_scenario(scenario)
+    sc = node_parameter(scenario)
     bag_dir = pathlib.Path(bag_dir) if bag_dir else default_bag_dir(scenario)
     if bag_dir.exists():
         raise FileExistsError(f"bag directory {bag_dir} already exists")
@@ -140,28 +114,27 @@ def run(
             result = _run_single(sc, domain, bag_dir, on_status)
         else:
             result = _run_multi(sc, domain, bag_dir, on_status, kill_node)
-    result.update(
-        bag=str(bag_dir), mode=mode, domain=domain, wall_time_s=round(time.monotonic() - started, 3),
-        scenario=scenario.name, seed=scenario.seed, profile=scenario.profile, guidance=scenario.guidance_mode,
-    )
-    sim_t = result.get("sim_time_s") or 0.0
-    result["realtime_factor"] = round(sim_t / result["wall_time_s"], 2) if result["wall_time_s"] > 0 else None
+    result.bag, result.engine, result.domain = str(bag_dir), mode, domain
+    result.wall_time_s = round(time.monotonic() - started, 3)
+    result.scenario, result.seed, result.profile = scenario.name, scenario.seed, scenario.profile
+    result.guidance = scenario.guidance_mode
+    sim_t = result.sim_time_s or 0.0
+    result.realtime_factor = round(sim_t / result.wall_time_s, 2) if result.wall_time_s > 0 else None
     return result
 
 
-def _status_of(recorder) -> dict[str, Any] | None:
+def _final_result(recorder) -> RunResult | None:
+    """The sim's own verdict, from the final RunStatus the recorder saw."""
+    from avrd_ros.msg_convert import run_status_fields
+
     msg = getattr(recorder, "final_status", None)
-    if msg is None:
-        return None
-    from avrd_sim.node import status_dict
-
-    return status_dict(msg)
+    return None if msg is None else RunResult(**run_status_fields(msg))
 
 
-def _run_single(sc, domain, bag_dir, on_status) -> dict[str, Any]:
+def _run_single(sc, domain, bag_dir, on_status) -> RunResult:
     import rclpy
 
-    from avrd_common.ros_node import make_executor
+    from avrd_ros.node_base import make_executor
 
     from .recorder import Recorder
 
@@ -169,13 +142,13 @@ def _run_single(sc, domain, bag_dir, on_status) -> dict[str, Any]:
     rclpy.init(context=ctx, domain_id=domain)
     nodes: list = []
     recorder = None
-    result: dict[str, Any] = {}
+    result = _aborted("the graph did not start")
     executor = make_executor(ctx)
     try:
         recorder = Recorder(bag_dir, context=ctx)
         executor.add_node(recorder)
-        for spec in node_specs(sc):
-            node = _make_node(spec, sc, ctx)
+        for name in Wiring.of(sc).nodes():
+            node = _make_node(name, sc, ctx)
             nodes.append(node)
             executor.add_node(node)
         sim = nodes[0]
@@ -187,31 +160,32 @@ def _run_single(sc, domain, bag_dir, on_status) -> dict[str, Any]:
                 if on_status and sim.cycle != last_cycle:
                     last_cycle = sim.cycle
                     on_status({"cycle": sim.cycle, "sim_time_s": sim.truth.t, "fuel_used_kg": sim.truth.fuel_used})
-            result = dict(sim.result)
+            from avrd_ros.msg_convert import run_status_fields
+
+            result = RunResult(**run_status_fields(sim.final_status))
             _drain(executor, recorder, 5.0, quiet=0.1)
         except KeyboardInterrupt:
-            result = {"state": "aborted", "outcome": "aborted", "detail": "interrupted (Ctrl-C)"}
+            result = _aborted("interrupted (Ctrl-C)")
         except Exception as exc:  # a node's callback raised: the run stops with its reason, bag kept
-            result = {"state": "aborted", "outcome": "aborted", "detail": f"{type(exc).__name__}: {exc}"}
-        result["wall_per_cycle_s"] = _mean(getattr(sim, "wall_per_cycle", [])) if nodes else None
+            result = _aborted(f"{type(exc).__name__}: {exc}")
+        result.wall_per_cycle_s = _mean(getattr(sim, "wall_per_cycle", [])) if nodes else None
         cycles = max(getattr(sim, "cycle", 0) + 1, 1) if nodes else 1
-        result["busy_per_cycle_ms_by_node"] = {
+        result.busy_per_cycle_ms_by_stage = {
             n.get_name(): round(1e3 * (n.busy_s if hasattr(n, "busy_s") else n.gate.busy_s) / cycles, 3)
             for n in nodes if hasattr(n, "busy_s") or hasattr(n, "gate")
         }
     finally:
         _close_graph(ctx, executor, recorder, nodes, result)
-    result.setdefault("cycles", None)
     return result
 
 
-def _close_graph(ctx, executor, recorder, nodes: list, result: dict[str, Any]) -> None:
+def _close_graph(ctx, executor, recorder, nodes: list, result: RunResult) -> None:
     """Teardown both modes share: the runner's verdict into the bag if the sim could not write one, close the
     bag, stop the executor, destroy this process's nodes, shut the context down; then the recording counts."""
     import rclpy
 
     if recorder is not None:
-        if result.get("state") == "aborted" and not recorder.final_status_seen:
+        if result.aborted and not recorder.final_status_seen:
             _write_status(recorder, result)
         recorder.close()
     executor.shutdown()
@@ -220,8 +194,8 @@ def _close_graph(ctx, executor, recorder, nodes: list, result: dict[str, Any]) -
             node.destroy_node()
     if ctx.ok():
         rclpy.shutdown(context=ctx)
-    result["recorded_messages"] = sum(recorder.counts.values()) if recorder else 0
-    result["loop_wall_s"] = _loop_wall(recorder)
+    result.recorded_messages = sum(recorder.counts.values()) if recorder else 0
+    result.loop_wall_s = _loop_wall(recorder)
 
 
 def _loop_wall(recorder) -> float | None:
@@ -244,16 +218,18 @@ def _drain(executor, recorder, timeout: float, quiet: float = 0.25) -> None:
             return
 
 
-def _write_status(recorder, result: dict[str, Any]) -> None:
+def _write_status(recorder, result: RunResult) -> None:
     """Put the runner's own verdict in the bag when the sim could not (it died or hung)."""
     from rclpy.serialization import serialize_message
 
-    from avrd_common.msg_convert import header
     from avrd_msgs.msg import RunStatus
+    from avrd_ros.msg_convert import header
 
-    t = float(result.get("sim_time_s") or getattr(recorder, "_last_ns", 0) / 1e9)
-    result.setdefault("sim_time_s", t)
-    msg = RunStatus(header=header(t), state="aborted", outcome="aborted", sim_time=t, detail=result.get("detail", ""))
+    t = float(result.sim_time_s or getattr(recorder, "_last_ns", 0) / 1e9)
+    if result.sim_time_s is None:
+        result.sim_time_s = t
+    msg = RunStatus(header=header(t), state="aborted", outcome=Outcome.ABORTED.value, sim_time=t,
+                    detail=result.detail)
     msg.fuel_used = msg.misalignment_deg = msg.closing_speed = msg.lateral_miss = msg.range = float("nan")
     recorder.write(tp.RUN_STATUS, serialize_message(msg))
 
@@ -262,13 +238,16 @@ def _mean(xs):
     return round(sum(xs) / len(xs), 6) if xs else None
 
 
-def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> dict[str, Any]:
+def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> RunResult:
     import rclpy
 
-    from avrd_common.ros_node import make_executor
+    from avrd_common.run_config import RunConfig
+    from avrd_common.schema import build
+    from avrd_ros.node_base import make_executor
 
     from .recorder import Recorder
 
+    run_cfg = build(RunConfig, sc["run"], "run")
     run_dir = pathlib.Path(tempfile.mkdtemp(prefix="avrd-run-"))
     scenario_file = run_dir / "scenario.json"
     scenario_file.write_text(json.dumps(sc))
@@ -278,17 +257,15 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> dict[str, Any]:
     procs: dict[str, subprocess.Popen] = {}
     logs: dict[str, Any] = {}
     recorder = None
-    result: dict[str, Any] = {}
-    node_timeout = float(sc["run"]["node_timeout_s"])
-    discovery_timeout = float(sc["run"]["discovery_timeout_s"])
+    result = _aborted("the graph did not start")
     try:
         recorder = Recorder(bag_dir, context=ctx)
         executor.add_node(recorder)
-        for spec in node_specs(sc):
-            logs[spec.name] = open(run_dir / f"{spec.name}.log", "w")
-            procs[spec.name] = subprocess.Popen(
-                [sys.executable, "-m", spec.module, str(scenario_file), str(domain)],
-                env=ros_env(domain), stdout=logs[spec.name], stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+        for name in Wiring.of(sc).nodes():
+            logs[name] = open(run_dir / f"{name}.log", "w")
+            procs[name] = subprocess.Popen(
+                [sys.executable, "-m", NODE_MODULES[name][0], str(scenario_file), str(domain)],
+                env=ros_env(domain), stdout=logs[name], stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                 start_new_session=True,
             )
         started = time.monotonic()
@@ -301,7 +278,7 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> dict[str, Any]:
                 _check_interrupt()
                 now = time.monotonic()
                 if recorder.final_status_seen:
-                    result = _status_of(recorder) or {}
+                    result = _final_result(recorder) or _aborted("no final status")
                     _drain(executor, recorder, 10.0)
                     break
                 n = recorder.counts.get(tp.RUN_STATUS, 0)
@@ -315,22 +292,20 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> dict[str, Any]:
                 dead = [(name, p.returncode) for name, p in procs.items() if p.poll() is not None]
                 if dead:
                     name, rc = dead[0]
-                    result = {"state": "aborted", "outcome": "aborted",
-                              "detail": f"{name} exited with code {rc}: {_tail(run_dir / f'{name}.log')}"}
+                    result = _aborted(f"{name} exited with code {rc}: {_tail(run_dir / f'{name}.log')}")
                     break
-                limit = discovery_timeout + 5.0 if last_seen == 0 else node_timeout + 5.0
+                limit = run_cfg.discovery_timeout_s + 5.0 if last_seen == 0 else run_cfg.node_timeout_s + 5.0
                 if now - last_progress > limit:
-                    result = {"state": "aborted", "outcome": "aborted",
-                              "detail": f"{tp.SIM} stopped reporting for {now - last_progress:.1f} s"}
+                    result = _aborted(f"{tp.SIM} stopped reporting for {now - last_progress:.1f} s")
                     break
         except KeyboardInterrupt:
-            result = {"state": "aborted", "outcome": "aborted", "detail": "interrupted (Ctrl-C)"}
+            result = _aborted("interrupted (Ctrl-C)")
     finally:
         _stop_all(procs)
         for fh in logs.values():
             fh.close()
         _close_graph(ctx, executor, recorder, [], result)
-    result["node_logs"] = str(run_dir)
+    result.node_logs = str(run_dir)
     return result
 
 

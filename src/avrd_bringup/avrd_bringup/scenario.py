@@ -15,45 +15,20 @@ from typing import Any, Literal
 
 import yaml
 
+from avrd_common import constants as c
 from avrd_common.profile import PROFILE_DEFAULTS
+from avrd_common.run_config import RunConfig
 from avrd_common.schema import ConfigError, build, set_dotted, to_dict
+from avrd_common.vehicle import VehicleModel
 from avrd_estimation.config import EstimationConfig
 from avrd_guidance.config import GuidanceConfig
 from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig
 from avrd_vision.config import VisionConfig
 
+__all__ = ["ConfigError", "RunConfig", "Scenario", "assemble", "available", "from_mapping", "load", "parse_set",
+           "replace", "resolve_path"]
+
 SCENARIO_DIR = pathlib.Path(__file__).resolve().parents[1] / "scenarios"
-
-
-@dataclass(frozen=True)
-class RunConfig:
-    """How the run is driven (not physics)."""
-
-    time_limit_s: float = field(
-        default=600.0, metadata={"min": 1.0, "doc": "sim time after which the run ends (time_limit)"}
-    )
-    integration_step_s: float = field(
-        default=1.0 / 30.0, metadata={"min": 1e-4, "max": 1.0 / 30.0, "doc": "RK4 step of the truth model, s"}
-    )
-    docking_radius_m: float = field(
-        default=0.4, metadata={"min": 0.01, "doc": "DOKRAD: fixture tips this close = docked"}
-    )
-    node_timeout_s: float = field(
-        default=5.0, metadata={"min": 0.1, "doc": "wall time a node may take to answer a cycle"}
-    )
-    discovery_timeout_s: float = field(
-        default=30.0, metadata={"min": 1.0, "doc": "wall time allowed for the graph to match"}
-    )
-    lost_target_after_s: float = field(
-        default=400.0,
-        metadata={
-            "min": 0.0,
-            "doc": "end as target_lost after this long (sim s) without a valid measurement (0: never)",
-        },
-    )
-    image_every_cycles: int = field(
-        default=10, metadata={"min": 0, "doc": "record a camera image every N cycles (0: never)"}
-    )
 
 
 @dataclass(frozen=True)
@@ -76,6 +51,42 @@ class Scenario:
 
     def as_dict(self) -> dict[str, Any]:
         return to_dict(self)
+
+
+def _vehicle_from_chase(model: VehicleModel, chase: ChaseConfig) -> VehicleModel:
+    """Flight software's vehicle model: every unset key takes the chase's (truth) value."""
+    return dataclasses.replace(
+        model,
+        initial_mass_kg=model.initial_mass_kg if model.initial_mass_kg is not None else c.EMPTY_MASS + chase.fuel_kg,
+        side_thrust_n=model.side_thrust_n if model.side_thrust_n is not None else chase.side_thrust_n,
+        axial_thrust_n=model.axial_thrust_n if model.axial_thrust_n is not None else chase.axial_thrust_n,
+    )
+
+
+def assemble(s: Scenario) -> Scenario:
+    """Fill the keys that are defined by other sections (the wiring of the scenario), once, here:
+
+    * ``estimation.vehicle`` and ``guidance.vehicle``: unset keys take the chase's mass and thrust;
+    * ``estimation.position.initial_state`` / ``initial_cov_diag`` from the chase's start distribution when
+      ``initial_from_scenario`` (INIPAR draws the truth from N(ESTATE, P): one thing, written once).
+
+    The loaded scenario keeps what the user wrote (unset = None); the stages are always built from
+    ``assemble(scenario)`` (avrd_bringup.assembly, the runner's node parameter), so a scenario changed after
+    loading (``replace``) never carries stale derived values. Idempotent.
+    """
+    est, gd = s.estimation, s.guidance
+    pos = est.position
+    if pos.initial_from_scenario:
+        ch = s.chase
+        pos = dataclasses.replace(
+            pos,
+            initial_state=tuple(ch.initial_position_m) + tuple(ch.initial_velocity_mps),
+            initial_cov_diag=tuple(max(v * v, 1e-6)
+                                   for v in ch.initial_position_sigma_m + ch.initial_velocity_sigma_mps),
+        )
+    est = dataclasses.replace(est, position=pos, vehicle=_vehicle_from_chase(est.vehicle, s.chase))
+    gd = dataclasses.replace(gd, vehicle=_vehicle_from_chase(gd.vehicle, s.chase))
+    return dataclasses.replace(s, estimation=est, guidance=gd)
 
 
 def _deep_merge_under(defaults: dict[str, Any], data: dict[str, Any]) -> dict[str, Any]:

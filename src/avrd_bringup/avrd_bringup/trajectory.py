@@ -19,7 +19,7 @@ outcome, profile,     ()          scalars: str, str, str, float, int
 axis, rate_deg_h, seed
 ====================  ==========  ==================================================================
 
-Two sources give the same arrays: :func:`from_history` (``pipeline.run_pure(..., record=True)``) and
+Two sources give the same arrays: :func:`from_history` (``pipeline.run_pure(..., record=True).history``) and
 :func:`from_bag` (the graph's MCAP, decoded with :func:`avrd_bringup.bagread.read_bag`).
 
 Choices (the seed report has no such file; these keep both engines bit-comparable):
@@ -44,11 +44,14 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from avrd_common import constants as c
 from avrd_common import geometry as geo
+from avrd_common import rigid_body as rb
 from avrd_common import topics as tp
+from avrd_common.constants import N_THRUSTERS
+
+from .results import CycleRecord
 
 ARRAY_KEYS: dict[str, tuple[int, ...]] = {
     "t": (),
@@ -60,7 +63,7 @@ ARRAY_KEYS: dict[str, tuple[int, ...]] = {
     "est_pos_cov": (3, 3),
     "meas_valid": (),
     "fuel_used": (),
-    "firing": (14,),
+    "firing": (N_THRUSTERS,),
     "tip_range": (),
 }
 """Per-cycle arrays and the shape of one row (the array is ``(N, *shape)``)."""
@@ -77,10 +80,9 @@ def tip_range(chase_pos: np.ndarray, chase_q: np.ndarray, target_q: np.ndarray) 
     chase_pos = np.asarray(chase_pos, dtype=float).reshape(-1, 3)
     if len(chase_pos) == 0:
         return np.zeros(0)
-    tip_c = chase_pos + Rotation.from_quat(np.asarray(chase_q, dtype=float).reshape(-1, 4)).apply(
-        geo.CHASE_DOCKING_TIP)
-    tip_t = Rotation.from_quat(np.asarray(target_q, dtype=float).reshape(-1, 4)).apply(geo.TARGET_DOCKING_TIP)
-    return np.linalg.norm(tip_c - tip_t, axis=1)
+    return rb.tip_distance(chase_pos, np.asarray(chase_q, dtype=float).reshape(-1, 4),
+                           np.asarray(target_q, dtype=float).reshape(-1, 4), geo.CHASE_DOCKING_TIP,
+                           geo.TARGET_DOCKING_TIP)
 
 
 def _meta(meta: Mapping[str, Any]) -> dict[str, np.ndarray]:
@@ -108,29 +110,26 @@ def _allocate(n: int) -> dict[str, np.ndarray]:
     rows = {k: np.full((n, *shape), np.nan) for k, shape in ARRAY_KEYS.items()
             if k not in ("meas_valid", "fuel_used", "tip_range", "firing")}
     rows["meas_valid"] = np.zeros(n, dtype=bool)
-    rows["firing"] = np.zeros((n, 14))
+    rows["firing"] = np.zeros((n, N_THRUSTERS))
     rows["mass"] = np.full(n, np.nan)
     return rows
 
 
-def from_history(history: Sequence[Mapping[str, Any]], meta: Mapping[str, Any]) -> dict[str, np.ndarray]:
-    """Arrays from ``run_pure(record=True)["history"]`` (entries with truth, meas, pos, cmd)."""
+def from_history(history: Sequence[CycleRecord], meta: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """Arrays from ``run_pure(record=True).history``."""
     rows = _allocate(len(history))
     for k, h in enumerate(history):
-        chase, target = h["truth"].chase, h["truth"].target
+        chase, target = h.truth.chase, h.truth.target
         rows["t"][k] = chase.t
         rows["chase_pos"][k] = chase.position
         rows["chase_vel"][k] = chase.velocity
         rows["chase_q"][k] = chase.attitude
         rows["target_q"][k] = target.attitude
         rows["mass"][k] = chase.mass
-        meas, pos, cmd = h.get("meas"), h.get("pos"), h.get("cmd")
-        rows["meas_valid"][k] = bool(meas is not None and meas.valid)
-        if pos is not None:
-            rows["est_pos"][k] = np.asarray(pos.state, dtype=float)[:3]
-            rows["est_pos_cov"][k] = np.asarray(pos.cov, dtype=float)[:3, :3]
-        if cmd is not None:
-            rows["firing"][k] = np.asarray(cmd.durations, dtype=float)
+        rows["meas_valid"][k] = bool(h.measurement.valid)
+        rows["est_pos"][k] = np.asarray(h.position.state, dtype=float)[:3]
+        rows["est_pos_cov"][k] = np.asarray(h.position.cov, dtype=float)[:3, :3]
+        rows["firing"][k] = np.asarray(h.command.durations, dtype=float)
     return _finish(rows, meta)
 
 

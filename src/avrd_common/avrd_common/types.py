@@ -12,6 +12,8 @@ from typing import Literal
 
 import numpy as np
 
+from .outcomes import Outcome
+
 Lens = Literal["long", "short"]
 
 
@@ -176,3 +178,78 @@ class GuidanceStatus:
     dv_body: np.ndarray = field(default_factory=_nan3)  # velocity change asked for, chase axes, m/s
     torque_impulse: np.ndarray = field(default_factory=_nan3)  # chase axes, N·m·s
     mass_kg: float = float("nan")  # guidance's own mass bookkeeping
+
+
+@dataclass
+class EndState:
+    """How the run ended (DOKCHK, the crash test, the limits), with the docking metrics at that instant."""
+
+    outcome: Outcome
+    t: float
+    closing_speed_mps: float
+    lateral_miss_m: float
+    misalignment_deg: float
+    fuel_used_kg: float
+    tip_distance_m: float = float("nan")
+
+
+# --- stage inputs and outputs (one ``step`` per cycle; see avrd_common.lifecycle) -------------------------
+@dataclass
+class SimInput:
+    """What the truth stage takes to close cycle k and open k+1: guidance's command k and measurement k.
+
+    Both None to open cycle 0. The measurement's validity feeds the "target lost" monitor, which can end the
+    run before the command is applied.
+    """
+
+    command: ThrusterCommand | None = None
+    measurement: NavMeasurement | None = None
+
+
+@dataclass
+class SimOutput:
+    """The truth of the new cycle (for the camera, and the oracle), and the end of the run once there is one."""
+
+    cycle: CycleInput | None
+    end: EndState | None = None
+    fuel_used_kg: float = 0.0
+
+
+@dataclass
+class VisionInput:
+    """Cycle k's flash truth (for the camera model only) and the attitude estimate of cycle k−1 (the prior)."""
+
+    cycle: CycleInput
+    prior: AttitudeEstimate | None = None
+
+
+@dataclass
+class VisionOutput:
+    """The measurement, and (every ``run.image_every_cycles`` cycles) the 4th flash's frame to record."""
+
+    measurement: NavMeasurement
+    image: np.ndarray | None = None
+
+
+@dataclass
+class FilterInput:
+    """Measurement k and command k−1 (None before the first command): a filter's inputs for cycle k."""
+
+    measurement: NavMeasurement
+    command: ThrusterCommand | None = None
+
+
+@dataclass
+class GuidanceInput:
+    """Everything guidance may use in cycle k; the paper guidance reads the estimates, the oracle the truth."""
+
+    measurement: NavMeasurement | None = None
+    position: PositionEstimate | None = None
+    attitude: AttitudeEstimate | None = None
+    truth: CycleInput | None = None
+
+
+@dataclass
+class GuidanceOutput:
+    command: ThrusterCommand
+    status: GuidanceStatus

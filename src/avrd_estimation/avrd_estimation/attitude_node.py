@@ -1,19 +1,7 @@
-"""attitude_filter_node: the target-attitude filter (INCRPA, PRPESA) as a thin node (profile phase3 only)."""
-from __future__ import annotations
+"""``python -m avrd_estimation.attitude_node SCENARIO.json DOMAIN``: the attitude filter node in its own process."""
+from avrd_ros.node_base import run_standalone
 
-from avrd_common import msg_convert as mc
-from avrd_common import topics as tp
-from avrd_common.ros_node import run_standalone
-from avrd_msgs.msg import AttitudeEstimate
-
-from .filter_node import FilterNode
-from .stages import make_attitude_filter
-
-
-class AttitudeFilterNode(FilterNode):
-    def __init__(self, scenario, context=None) -> None:
-        super().__init__(tp.ATTITUDE, scenario, make_attitude_filter, AttitudeEstimate, tp.ATTITUDE_ESTIMATE,
-                         mc.attitude_to_msg, context=context)
+from .node import AttitudeFilterNode
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -11,13 +11,14 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from avrd_common import constants as c
+from avrd_common.constants import N_THRUSTERS
 from avrd_common.schema import ConfigError
+from avrd_common.vehicle import VehicleModel
 
 Vec3 = tuple[float, float, float]
 Vec6 = tuple[float, float, float, float, float, float]
 Vec7 = tuple[float, float, float, float, float, float, float]
 
-N_THRUSTERS = 14
 
 
 @dataclass(frozen=True)
@@ -39,8 +40,9 @@ class PositionFilterConfig:
     )
     initial_from_scenario: bool = field(
         default=True,
-        metadata={"doc": "take ESTATE and P from the chase section's initial mean and σ² instead (INIPAR draws the "
-                         "truth from N(ESTATE, P): they are one thing, so a scenario that moves the start moves both)"},
+        metadata={"doc": "set ESTATE and P from the chase section's initial mean and σ² when the scenario is "
+                         "assembled (INIPAR draws the truth from N(ESTATE, P): they are one thing, so a scenario "
+                         "that moves the start moves both)"},
     )
     gate_enabled: bool = field(default=True, metadata={"doc": "INCORP 'ridiculous value' test on/off"})
     gate_probability: float = field(
@@ -135,6 +137,9 @@ class AttitudeFilterConfig:
     gate_enabled: bool = field(
         default=False, metadata={"doc": "χ² gate on the attitude innovation (not in the report)"}
     )
+    enabled: bool = field(
+        default=True, metadata={"doc": "run the target-attitude filter (the Phase 2 system had none: phase2 false)"}
+    )
     gate_probability: float = field(default=0.999, metadata={"min": 0.5, "max": 0.999999999, "doc": "χ²(3) acceptance"})
     epoch_tolerance_s: float = field(
         default=1e-6,
@@ -160,3 +165,4 @@ class EstimationConfig:
 
     position: PositionFilterConfig = field(default_factory=PositionFilterConfig)
     attitude: AttitudeFilterConfig = field(default_factory=AttitudeFilterConfig)
+    vehicle: VehicleModel = field(default_factory=VehicleModel)

@@ -11,6 +11,7 @@ from typing import Any
 
 from avrd_common import constants as c
 from avrd_common.schema import ConfigError
+from avrd_common.vehicle import VehicleModel
 
 Vec3 = tuple[float, float, float]
 
@@ -70,10 +71,8 @@ class GuidanceConfig:
     min_pulse_s: float = _f(0.01, "shortest thruster pulse, s", 0.0, 0.5)
     max_pulse_s: float = _f(c.CYCLE_DT, "longest pulse (≤ the decision cycle), s", 0.0, c.CYCLE_DT)
     lens_switch_range_m: float = _f(c.LENS_SWITCH_RANGE, "long lens beyond this estimated range, short inside, m", 0.0)
-    initial_mass_kg: float = _f(
-        c.EMPTY_MASS + c.INITIAL_FUEL, "chase mass at start; paper guidance books its fuel use from it, kg", 1.0
-    )
     target_inertia_diag: Vec3 = _f(c.TARGET_INERTIA_DIAG, "target inertia assumed by guidance (ININV⁻¹), kg·m²", 1e-9)
+    vehicle: VehicleModel = field(default_factory=VehicleModel)
 
     def validate(self, path: str) -> None:
         def name(key: str) -> str:

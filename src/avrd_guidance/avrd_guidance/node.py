@@ -1,10 +1,8 @@
 """guidance_node: answers every lockstep cycle with a ThrusterCommand (and a GuidanceStatus).
 
-Inputs per cycle k, gated by cycle number:
-* paper guidance, phase3: measurement k (IMU, raw attitude), position estimate k, attitude estimate k;
-* paper guidance, phase2: measurement k and position estimate k (no attitude filter in the old system);
-* oracle: the truth of cycle k only.
-The command takes effect at the thruster command change, COMMAND_OFFSET after the cycle's first flash.
+Inputs per cycle k, gated by cycle number (avrd_common.wiring): the paper guidance takes measurement k and
+position estimate k, and attitude estimate k when the attitude filter runs; the oracle takes the truth of
+cycle k only. The stage computes the command time itself (the thruster command change).
 """
 from __future__ import annotations
 
@@ -12,12 +10,10 @@ from typing import Any
 
 from rclpy.node import Node
 
-from avrd_common import constants as c
-from avrd_common import msg_convert as mc
 from avrd_common import topics as tp
 from avrd_common.cycle_gate import CycleGate
-from avrd_common.profile import has_attitude_filter
-from avrd_common.ros_node import LOCKSTEP_QOS, node_options, run_standalone
+from avrd_common.types import GuidanceInput
+from avrd_common.wiring import Wiring
 from avrd_msgs.msg import (
     AttitudeEstimate,
     CycleTruth,
@@ -26,47 +22,43 @@ from avrd_msgs.msg import (
     PositionEstimate,
     ThrusterCommand,
 )
+from avrd_ros import msg_convert as mc
+from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section
 
-from .stages import make_guidance
+from .config import GuidanceConfig
+from .stage import make_guidance
+
+_INPUTS = {  # gate name: (message type, topic)
+    "truth": (CycleTruth, tp.CYCLE_TRUTH),
+    "meas": (NavMeasurement, tp.MEASUREMENT),
+    "pos": (PositionEstimate, tp.POSITION_ESTIMATE),
+    "att": (AttitudeEstimate, tp.ATTITUDE_ESTIMATE),
+}
 
 
 class GuidanceNode(Node):
     def __init__(self, scenario: dict[str, Any], context=None) -> None:
         super().__init__(tp.GUIDANCE, context=context, **node_options(scenario))
-        self.oracle = scenario.get("guidance_mode") == "oracle"
-        self.guidance = make_guidance(scenario)
+        self.guidance = make_guidance(section(scenario, "guidance", GuidanceConfig), scenario["guidance_mode"],
+                                      scenario["profile"])
         q = LOCKSTEP_QOS
         self.pub_cmd = self.create_publisher(ThrusterCommand, tp.THRUSTER_COMMAND, q)
         self.pub_status = self.create_publisher(GuidanceStatus, tp.GUIDANCE_STATUS, q)
-        if self.oracle:
-            self.gate = CycleGate({"truth"}, self._oracle_step)
-            self.create_subscription(CycleTruth, tp.CYCLE_TRUTH, lambda m: self.gate.put("truth", m.cycle, m), q)
-            return
-        required = {"meas", "pos"} | ({"att"} if has_attitude_filter(scenario.get("profile", "phase3")) else set())
-        self.gate = CycleGate(required, self._paper_step)
-        self.create_subscription(NavMeasurement, tp.MEASUREMENT, lambda m: self.gate.put("meas", m.cycle, m), q)
-        self.create_subscription(PositionEstimate, tp.POSITION_ESTIMATE, lambda m: self.gate.put("pos", m.cycle, m), q)
-        if "att" in required:
-            self.create_subscription(AttitudeEstimate, tp.ATTITUDE_ESTIMATE,
-                                     lambda m: self.gate.put("att", m.cycle, m), q)
+        inputs = Wiring.of(scenario).guidance_inputs()
+        self.gate = CycleGate(inputs, self._step)
+        for name in inputs:
+            msg_type, topic = _INPUTS[name]
+            self.create_subscription(msg_type, topic, lambda m, name=name: self.gate.put(name, m.cycle, m), q)
 
-    def _oracle_step(self, cycle: int, inputs: dict[str, Any]) -> None:
-        ci = mc.cycle_from_msg(inputs["truth"])
-        epoch = ci.flashes[-1]
-        cmd = self.guidance.step(cycle, ci.t0 + c.COMMAND_OFFSET, epoch.chase, epoch.target)
-        self._publish(cmd, {"mode": cmd.mode, "hold_reason": cmd.hold_reason})
+    def _step(self, cycle: int, inputs: dict[str, Any]) -> None:
+        def get(name: str, convert):
+            return convert(inputs[name]) if name in inputs else None
 
-    def _paper_step(self, cycle: int, inputs: dict[str, Any]) -> None:
-        meas = mc.measurement_from_msg(inputs["meas"])
-        pos = mc.position_from_msg(inputs["pos"])
-        att = mc.attitude_from_msg(inputs["att"]) if "att" in inputs else None
-        t_cmd = meas.t - c.MEASUREMENT_OFFSET + c.COMMAND_OFFSET
-        cmd, status = self.guidance.step(cycle, t_cmd, pos, att, meas)
-        self._publish(cmd, status)
-
-    def _publish(self, cmd, status: dict) -> None:
-        self.pub_cmd.publish(mc.command_to_msg(cmd))
-        self.pub_status.publish(mc.guidance_status_to_msg(cmd.cycle, cmd.t, status))
+        out = self.guidance.step(GuidanceInput(
+            measurement=get("meas", mc.measurement_from_msg), position=get("pos", mc.position_from_msg),
+            attitude=get("att", mc.attitude_from_msg), truth=get("truth", mc.cycle_from_msg)))
+        self.pub_cmd.publish(mc.command_to_msg(out.command))
+        self.pub_status.publish(mc.guidance_status_to_msg(out.status))
 
 
 def main(argv: list[str] | None = None) -> int:

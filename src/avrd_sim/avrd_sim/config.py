@@ -1,4 +1,9 @@
-"""Scenario sections owned by the truth model: target, chase, IMU (validated by avrd_common.schema)."""
+"""Scenario sections owned by the truth model: target, chase, IMU (validated by avrd_common.schema).
+
+These describe the world as it is. What flight software assumes about it (the filters' start distribution,
+initial mass and thrust; guidance's mass) are keys of the estimation and guidance sections, which the
+scenario layer fills from these when they are left unset (avrd_bringup.scenario).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Literal, Union
 
 from avrd_common import constants as c
+from avrd_common.geometry import ThrusterLayout, thruster_layout
 from avrd_common.schema import ConfigError
 
 Vec3 = tuple[float, float, float]
@@ -58,8 +64,9 @@ class ChaseConfig:
     thrust_error_sigma: float = field(
         default=0.03, metadata={"min": 0.0, "max": 0.5, "doc": "1σ relative thrust-magnitude error, drawn per firing"}
     )
-    side_thrust_n: float | None = field(
-        default=None, metadata={"min": 0.0, "doc": "side thruster force, N (default: from the profile, 160 or 45)"}
+    side_thrust_n: float = field(
+        default=c.SIDE_THRUST_PHASE3,
+        metadata={"min": 0.0, "doc": "side thruster force, N (phase3 160, the phase2 profile 45: the old 8:1)"},
     )
     axial_thrust_n: float = field(default=c.AXIAL_THRUST, metadata={"min": 0.0, "doc": "fore/aft thruster force, N"})
 
@@ -70,3 +77,8 @@ class ImuConfig:
 
     attitude_noise_deg: float = field(default=0.01, metadata={"min": 0.0, "doc": "1σ per axis, deg"})
     rate_noise_deg_s: float = field(default=0.001, metadata={"min": 0.0, "doc": "1σ per axis, deg/s"})
+
+
+def thruster_layout_of(chase: ChaseConfig) -> ThrusterLayout:
+    """The true 14-thruster layout of the chase (forces from the chase section)."""
+    return thruster_layout(chase.side_thrust_n, chase.axial_thrust_n)

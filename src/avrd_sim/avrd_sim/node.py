@@ -1,8 +1,8 @@
 """sim_node: owns /clock and the truth; advances one decision cycle (DOCK, 400) per guidance answer.
 
-Lockstep: publish cycle k's flash truth → wait for ThrusterCommand k → propagate 0.5 s → cycle k+1.
-A node that does not answer within ``run.node_timeout_s`` (wall clock) ends the run as ``aborted``,
-naming the first stage of the chain whose cycle-k output never arrived.
+Lockstep: publish cycle k's flash truth → wait for measurement k and ThrusterCommand k → ``SimStage.step``
+(close cycle k, open k+1) → publish. A node that does not answer within ``run.node_timeout_s`` (wall clock)
+ends the run as ``aborted``, naming the first stage of the chain whose cycle-k output never arrived.
 """
 from __future__ import annotations
 
@@ -18,11 +18,12 @@ from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import Marker, MarkerArray
 
 from avrd_common import geometry as geo
-from avrd_common import msg_convert as mc
 from avrd_common import topics as tp
-from avrd_common.profile import has_attitude_filter
-from avrd_common.quaternion import rotate_to_primary
-from avrd_common.ros_node import LOCKSTEP_QOS, node_options, run_standalone
+from avrd_common.cycle_gate import CycleGate
+from avrd_common.outcomes import Outcome
+from avrd_common.run_config import RunConfig
+from avrd_common.types import SimInput, SimOutput
+from avrd_common.wiring import Wiring
 from avrd_msgs.msg import (
     AttitudeEstimate,
     ChaseState,
@@ -33,25 +34,22 @@ from avrd_msgs.msg import (
     TargetState,
     ThrusterCommand,
 )
+from avrd_ros import msg_convert as mc
+from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section
 
 from . import viz
-from .core.lost_target import LostTargetMonitor
-from .stage import make_truth
+from .config import ChaseConfig, ImuConfig, TargetConfig
+from .stage import make_sim
 
 
 class SimNode(Node):
     def __init__(self, scenario: dict[str, Any], context=None) -> None:
         super().__init__(tp.SIM, context=context, **node_options(scenario))
-        self.scenario = scenario
-        run = scenario.get("run", {})
-        self.node_timeout = float(run.get("node_timeout_s", 5.0))
-        self.discovery_timeout = float(run.get("discovery_timeout_s", 30.0))
-        self.expected_graph: dict[str, list[int]] = scenario.get("_graph", {})
-        self.oracle = scenario.get("guidance_mode") == "oracle"
-        self.attitude_filter = has_attitude_filter(scenario.get("profile", "phase3"))
-        self.truth = make_truth(scenario)
-        self.lost = LostTargetMonitor(float(run.get("lost_target_after_s", 0.0)))
-        self._lost_at_cycle = -1
+        self.run_config = section(scenario, "run", RunConfig)
+        self.wiring = Wiring.of(scenario)
+        self.stage = make_sim(section(scenario, "target", TargetConfig), section(scenario, "chase", ChaseConfig),
+                              section(scenario, "imu", ImuConfig), self.run_config, int(scenario["seed"]))
+        self.truth = self.stage.truth
         self.geometry = geo.Geometry()
         q = LOCKSTEP_QOS
         self.pub_clock = self.create_publisher(Clock, tp.CLOCK, 10)
@@ -63,15 +61,17 @@ class SimNode(Node):
                        for name, topic in (("target", tp.TF_TARGET), ("chase", tp.TF_CHASE), ("camera", tp.TF_CAMERA))}
         self.pub_markers = self.create_publisher(MarkerArray, tp.MARKERS, q)
         self.pub_path = self.create_publisher(Marker, tp.PATH_MARKER, q)
-        self.create_subscription(ThrusterCommand, tp.THRUSTER_COMMAND, self._on_command, q)
+        # cycle k closes when guidance's command k and the measurement k (target-lost monitor) are both in
+        self.gate = CycleGate({"cmd", "meas"}, self._close_cycle)
+        self.create_subscription(ThrusterCommand, tp.THRUSTER_COMMAND, lambda m: self.gate.put("cmd", m.cycle, m), q)
+        self.create_subscription(NavMeasurement, tp.MEASUREMENT, self._on_measurement, q)
         # progress of the other stages, only to name the one that stops answering
         self.seen = {"measurement": -1, "position": -1, "attitude": -1}
-        self.create_subscription(NavMeasurement, tp.MEASUREMENT, lambda m: self._saw("measurement", m), q)
         self.create_subscription(PositionEstimate, tp.POSITION_ESTIMATE, lambda m: self._saw("position", m), q)
         self.create_subscription(AttitudeEstimate, tp.ATTITUDE_ESTIMATE, lambda m: self._saw("attitude", m), q)
         self.state = "discovery"
         self.done = False
-        self.result: dict[str, Any] = {}
+        self.final_status: RunStatus | None = None
         self.path: list[np.ndarray] = []
         self.cycle = -1
         self._since = time.monotonic()
@@ -87,74 +87,70 @@ class SimNode(Node):
             missing = self._graph_missing()
             if not missing:
                 self.pub_markers.publish(viz.scene_markers(self.geometry))
-                self._start_cycle()
-            elif now - self._since > self.discovery_timeout:
-                self._abort(f"discovery: no match within {self.discovery_timeout:.0f} s for {', '.join(missing)}")
-        elif self.state == "waiting" and now - self._since > self.node_timeout:
-            self._abort(f"{self._who_is_late()} did not answer cycle {self.cycle} within {self.node_timeout:g} s")
+                self._publish(self.stage.step(SimInput()))
+            elif now - self._since > self.run_config.discovery_timeout_s:
+                self._abort(f"discovery: no match within {self.run_config.discovery_timeout_s:.0f} s for "
+                            f"{', '.join(missing)}")
+        elif self.state == "waiting" and now - self._since > self.run_config.node_timeout_s:
+            self._abort(f"{self._who_is_late()} did not answer cycle {self.cycle} within "
+                        f"{self.run_config.node_timeout_s:g} s")
 
     def _graph_missing(self) -> list[str]:
         missing = []
-        for topic, (pubs, subs) in self.expected_graph.items():
+        for topic, (pubs, subs) in self.wiring.expected_graph().items():
             n_pub, n_sub = self.count_publishers(topic), self.count_subscribers(topic)
             if n_pub < pubs:
-                publisher = tp.BY_NAME[topic].publisher if topic in tp.BY_NAME else "?"
-                missing.append(f"{topic} (no publisher: {publisher})")
+                missing.append(f"{topic} (no publisher: {tp.BY_NAME[topic].publisher})")
             elif n_sub < subs:
                 missing.append(f"{topic} ({n_sub} of {subs} subscribers)")
         return missing
 
     def _who_is_late(self) -> str:
-        if self.oracle:
+        if self.wiring.oracle:
             return tp.GUIDANCE
         if self.seen["measurement"] < self.cycle:
             return tp.VISION
         if self.seen["position"] < self.cycle:
             return tp.POSITION
-        if self.attitude_filter and self.seen["attitude"] < self.cycle:
+        if self.wiring.attitude_filter and self.seen["attitude"] < self.cycle:
             return tp.ATTITUDE
         return tp.GUIDANCE
 
     def _saw(self, key: str, msg) -> None:
-        if key == "measurement" and msg.cycle > self.seen[key] and self.lost.update(mc.seconds(msg.header.stamp),
-                                                                                   msg.valid):
-            self._lost_at_cycle = int(msg.cycle)
         self.seen[key] = max(self.seen[key], int(msg.cycle))
 
-    def _start_cycle(self) -> None:
-        ci = self.truth.begin_cycle()
-        self.cycle = ci.cycle
-        self._publish_cycle(ci)
-        if self.truth.outcome is not None:
-            self._finish()
+    def _on_measurement(self, msg: NavMeasurement) -> None:
+        self._saw("measurement", msg)
+        self.gate.put("meas", msg.cycle, msg)
+
+    def _close_cycle(self, cycle: int, inputs: dict[str, Any]) -> None:
+        if self.state != "waiting" or cycle != self.cycle:
+            return
+        started = time.perf_counter()
+        self.wall_per_cycle.append(time.monotonic() - self._since)
+        try:
+            out = self.stage.step(SimInput(mc.command_from_msg(inputs["cmd"]),
+                                           mc.measurement_from_msg(inputs["meas"])))
+            self._publish(out)
+        finally:
+            self.busy_s += time.perf_counter() - started
+
+    # --- output --------------------------------------------------------------------------------
+    def _publish(self, out: SimOutput) -> None:
+        if out.cycle is not None:
+            self.cycle = out.cycle.cycle
+            self._publish_cycle(out)
+        if out.end is not None:
+            self.pub_path.publish(viz.path_marker(self.truth.t, self.path))
+            self._end("finished", out.end.outcome, "")
             return
         self.state = "waiting"
         self._since = time.monotonic()
 
-    def _on_command(self, msg: ThrusterCommand) -> None:
-        if self.state != "waiting" or msg.cycle != self.cycle:
-            return
-        started = time.perf_counter()
-        try:
-            self._advance(msg)
-        finally:
-            self.busy_s += time.perf_counter() - started
-
-    def _advance(self, msg: ThrusterCommand) -> None:
-        self.wall_per_cycle.append(time.monotonic() - self._since)
-        if 0 <= self._lost_at_cycle <= self.cycle:
-            self.truth.stop("target_lost")
-            self._finish()
-            return
-        self.truth.end_cycle(mc.command_from_msg(msg))
-        if self.truth.outcome is not None:
-            self._finish()
-        else:
-            self._start_cycle()
-
-    # --- output --------------------------------------------------------------------------------
-    def _publish_cycle(self, ci) -> None:
-        fuel = float(self.truth.fuel_used)
+    def _publish_cycle(self, out: SimOutput) -> None:
+        ci = out.cycle
+        assert ci is not None
+        fuel = float(out.fuel_used_kg)
         self.pub_cycle.publish(mc.cycle_to_msg(ci, fuel))
         epoch = ci.flashes[3]
         self.pub_chase.publish(mc.chase_to_msg(epoch.chase, ci.cycle, fuel))
@@ -170,43 +166,22 @@ class SimNode(Node):
         self.pub_status.publish(self._status("running"))
 
     def _status(self, state: str, outcome: str = "", detail: str = "") -> RunStatus:
-        o = self.truth.outcome
+        end = self.truth.outcome
         chase, target = self.truth.chase_truth(), self.truth.target_truth()
-        tip_c = chase.position + rotate_to_primary(chase.attitude, self.geometry.chase_docking_tip)
-        tip_t = rotate_to_primary(target.attitude, self.geometry.target_docking_tip)
-        return RunStatus(
-            header=mc.header(self.truth.t), cycle=max(self.cycle, 0), state=state, outcome=outcome,
-            sim_time=float(self.truth.t), fuel_used=float(self.truth.fuel_used),
-            misalignment_deg=float(o.misalignment_deg) if o else float("nan"),
-            closing_speed=float(o.closing_speed_mps) if o else float("nan"),
-            lateral_miss=float(o.lateral_miss_m) if o else float("nan"),
-            range=float(np.linalg.norm(tip_c - tip_t)), detail=detail,
-        )
-
-    def _finish(self) -> None:
-        o = self.truth.outcome
-        self.pub_path.publish(viz.path_marker(self.truth.t, self.path))
-        self._end("finished", o.kind, "")
+        return mc.run_status_to_msg(self.truth.t, max(self.cycle, 0), state, outcome, float(self.truth.fuel_used),
+                                    end, chase, target, self.geometry, detail)
 
     def _abort(self, why: str) -> None:
         self.get_logger().error(f"run aborted: {why}")
-        self._end("aborted", "aborted", why)
+        self._end("aborted", Outcome.ABORTED, why)
 
     def _end(self, state: str, outcome: str, detail: str) -> None:
-        msg = self._status(state, outcome, detail)
+        msg = self._status(state, str(outcome), detail)
         self.pub_status.publish(msg)
         self.state = "done"
         self.done = True
         self._timer.cancel()
-        self.result = status_dict(msg)
-
-
-def status_dict(msg: RunStatus) -> dict[str, Any]:
-    return {
-        "state": msg.state, "outcome": msg.outcome, "sim_time_s": msg.sim_time, "fuel_used_kg": msg.fuel_used,
-        "misalignment_deg": msg.misalignment_deg, "closing_speed_mps": msg.closing_speed,
-        "lateral_miss_m": msg.lateral_miss, "final_range_m": msg.range, "cycles": msg.cycle, "detail": msg.detail,
-    }
+        self.final_status = msg
 
 
 def main(argv: list[str] | None = None) -> int:

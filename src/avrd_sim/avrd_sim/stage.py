@@ -1,27 +1,17 @@
-"""Build the truth model from a validated scenario mapping (shared by the sim node and the no-ROS pipeline)."""
+"""Build the truth stage from its typed scenario sections (the sim node and the scenario layer share this)."""
 from __future__ import annotations
 
-from typing import Any
-
 from avrd_common.geometry import Geometry
-from avrd_common.profile import layout_for
-from avrd_common.schema import build
+from avrd_common.run_config import RunConfig
 from avrd_common.seeds import derive_seed
 
-from .config import ChaseConfig, ImuConfig, TargetConfig
+from .config import ChaseConfig, ImuConfig, TargetConfig, thruster_layout_of
+from .core.sim_stage import SimStage
 from .core.truth import TruthModel
 
 
-def make_truth(scenario: dict[str, Any]) -> TruthModel:
-    run = scenario.get("run", {})
-    return TruthModel(
-        build(TargetConfig, scenario.get("target"), "target"),
-        build(ChaseConfig, scenario.get("chase"), "chase"),
-        build(ImuConfig, scenario.get("imu"), "imu"),
-        layout_for(scenario),
-        Geometry(),
-        seed=derive_seed(scenario.get("seed", 0), "truth"),
-        step=float(run.get("integration_step_s", 1.0 / 30.0)),
-        time_limit=float(run.get("time_limit_s", 600.0)),
-        docking_radius=float(run.get("docking_radius_m", 0.4)),
-    )
+def make_sim(target: TargetConfig, chase: ChaseConfig, imu: ImuConfig, run: RunConfig, seed: int) -> SimStage:
+    truth = TruthModel(target, chase, imu, thruster_layout_of(chase), Geometry(), seed=derive_seed(seed, "truth"),
+                       step=run.integration_step_s, time_limit=run.time_limit_s,
+                       docking_radius=run.docking_radius_m)
+    return SimStage(truth, run.lost_target_after_s)

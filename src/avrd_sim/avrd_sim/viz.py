@@ -8,7 +8,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from avrd_common import geometry as geo
-from avrd_common.msg_convert import header, quat, stamp
+from avrd_ros.msg_convert import header, quat, stamp
 
 Z_TO_X = Quaternion(
     x=0.0, y=float(np.sin(np.pi / 4)), z=0.0, w=float(np.cos(np.pi / 4))

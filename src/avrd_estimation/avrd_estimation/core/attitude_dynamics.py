@@ -26,15 +26,14 @@ Choices where the seed is unclear:
 from __future__ import annotations
 
 import math
-from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
-
-Rk2Form = Literal["heun", "as_printed"]
+from avrd_common import rigid_body as rb
+from avrd_common.rigid_body import Rk2Form
 
 
 def cmpcd(q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -59,8 +58,8 @@ def omega_matrix(w: ArrayLike) -> np.ndarray:
 
 
 def body_rate(q: ArrayLike, L: ArrayLike, inertia_inv: np.ndarray) -> np.ndarray:
-    """ω = I⁻¹ A_t(q) L (eq [8], [15]), body axes."""
-    return inertia_inv @ (qt.dcm(q) @ np.asarray(L, dtype=float))
+    """ω = I⁻¹ A_t(q) L (eq [8], [15]), body axes (``inertia_inv`` the diagonal 3×3 I⁻¹)."""
+    return rb.body_rate(q, L, np.diag(inertia_inv))
 
 
 def attitude_rate(x: ArrayLike, inertia_inv: np.ndarray) -> np.ndarray:
@@ -92,14 +91,8 @@ def transition(f: np.ndarray, dt: float) -> np.ndarray:
 
 
 def rk2_step(q: ArrayLike, L: ArrayLike, inertia_inv: np.ndarray, dt: float, form: Rk2Form = "heun") -> np.ndarray:
-    """One RK2 step of the quaternion, eq [3]-[6], renormalised (sign kept)."""
-    q = np.asarray(q, dtype=float)
-    L = np.asarray(L, dtype=float)
-    k1 = qt.qmul(q, np.append(0.5 * body_rate(q, L, inertia_inv), 0.0)) * dt  # [3]
-    q_t = qt.normalize(q + k1)  # [4]
-    front = q_t if form == "heun" else q
-    k2 = qt.qmul(front, np.append(0.5 * body_rate(q_t, L, inertia_inv) * dt, 0.0))  # [5]
-    return qt.normalize(q + 0.5 * (k1 + k2))  # [6]
+    """One RK2 step of the quaternion, eq [3]-[6], renormalised (sign kept): :func:`rigid_body.rk2_attitude_step`."""
+    return rb.rk2_attitude_step(q, L, np.diag(inertia_inv), dt, form)
 
 
 def n_substeps(dt: float, max_step: float) -> int:

@@ -13,8 +13,8 @@ Choices where the seed is unclear (digest §4.3, §9):
 * **R 4×4 vs G 3×7**: G has three rows, so only the upper-left 3×3 of the reported R (eq [19]) is used: it is the
   covariance of the vector part of the measurement error quaternion in target axes. R₄₄ = v/100 says the scalar
   part is nearly exact, which is the unit-norm constraint; it has no row of G to act on, so it is dropped.
-* **The cube in eq [20]**: R comes from the vision stage (NavMeasurement.attitude_cov); the reference formula with
-  r³ is :func:`avrd_estimation.core.measurement_models.atmcov`.
+* **The cube in eq [20]**: R comes from the vision stage (NavMeasurement.attitude_cov); the formula with
+  r³ is :func:`avrd_common.noise_models.attitude_cov`.
 * **Renormalisation after the update** (not stated in the seed): q* is rebuilt as [v, +√(1 − |v|²)] with v = x*₁…₃
   (the same reconstruction MPROVE uses for its 3-element error quaternion). Dividing x* by its norm instead would
   shrink a large first correction (a 90° innovation against the uninformative PA = 10 becomes 70°); for small
@@ -38,7 +38,8 @@ from avrd_common.types import AttitudeEstimate, NavMeasurement, ThrusterCommand
 
 from ..config import AttitudeFilterConfig
 from . import attitude_dynamics as dyn
-from .validation import check_spd, check_stamp, check_unit_quaternion
+from .filter_base import FilterStage
+from .validation import check_spd, check_unit_quaternion
 
 _REBUILD_LIMIT = 0.995
 
@@ -116,27 +117,26 @@ def attitude_error(
     return e, ps[np.ix_(idx, idx)]
 
 
-class AttitudeFilterStage:
+class AttitudeFilterStage(FilterStage[AttitudeEstimate]):
     """The attitude-filter stage: INCRPA at each measurement epoch, PRPESA to the next (DOCK steps 13, 19).
 
     ``rejected_total`` counts refused inputs (bad measurement content or stamp, bad ``next_epoch``, gated
     innovations). A refused input never changes the state.
     """
 
-    def __init__(self, config: AttitudeFilterConfig, t0: float) -> None:
-        if not isinstance(t0, (int, float)) or not math.isfinite(t0):
-            raise ValueError(f"t0 must be a finite time, got {t0!r}")
+    estimate_type = AttitudeEstimate
+
+    def __init__(self, config: AttitudeFilterConfig, t0: float | None = None) -> None:
         self.config = config
         self._inertia_inv = np.diag(1.0 / np.asarray(config.inertia_diag, dtype=float))
         self._q = np.asarray(config.q_diag, dtype=float)
-        self._x = np.asarray(config.initial_state, dtype=float).copy()
-        self._x[:4] = qt.normalize(self._x[:4])
-        self._p = np.diag(np.asarray(config.initial_cov_diag, dtype=float))
-        self._epoch = float(t0)
-        self._updated = False
-        self._rejected = 0
-        self._note = ""
         self._gate = chi2_ppf(config.gate_probability, 3)
+        super().__init__(config.epoch_tolerance_s, t0)
+
+    def _reset_state(self) -> None:
+        self._x = np.asarray(self.config.initial_state, dtype=float).copy()
+        self._x[:4] = qt.normalize(self._x[:4])
+        self._p = np.diag(np.asarray(self.config.initial_cov_diag, dtype=float))
 
     # --- read-only views -------------------------------------------------------------------
     @property
@@ -147,27 +147,18 @@ class AttitudeFilterStage:
     def cov(self) -> np.ndarray:
         return self._p.copy()
 
-    @property
-    def epoch(self) -> float:
-        return self._epoch
+    def _state_and_cov(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._x.copy(), self._p.copy()
 
-    @property
-    def rejected_total(self) -> int:
-        return self._rejected
-
-    # --- stage API -------------------------------------------------------------------------
-    def on_measurement(self, meas: NavMeasurement) -> AttitudeEstimate:
+    # --- the two equations -----------------------------------------------------------------
+    def update(self, meas: NavMeasurement) -> AttitudeEstimate:
         """INCRPA at ``meas.t`` (== the filter epoch), or dead reckoning if the measurement is invalid."""
         cfg = self.config
-        reason = check_stamp(getattr(meas, "t", None), self._epoch, cfg.epoch_tolerance_s, self._updated)
-        cycle = int(getattr(meas, "cycle", -1))
-        if reason:
-            self._rejected += 1
-            return self._estimate(cycle, False, float("nan"), f"rejected: {reason}", valid=False)
-        self._updated = True
+        refused = self._admit(meas)
+        if refused is not None:
+            return refused
         if not getattr(meas, "valid", False):
-            why = getattr(meas, "reason", "") or "invalid measurement"
-            return self._estimate(cycle, False, float("nan"), f"dead reckoning: {why}")
+            return self._dead_reckoning(meas)
         reason = check_unit_quaternion(meas.target_attitude, cfg.quaternion_norm_tolerance, "target_attitude")
         if not reason:
             try:
@@ -176,57 +167,29 @@ class AttitudeFilterStage:
                 r = np.full((4, 4), np.nan)
             reason = check_spd(r, 3 if r.shape == (3, 3) else 4, "attitude_cov")
         if reason:
-            self._rejected += 1
-            return self._estimate(cycle, False, float("nan"), f"rejected: {reason}")
+            return self._refuse(meas, reason)
         try:
             x, p, nis, _ = incrpa(self._x, self._p, meas.target_attitude, r, cfg.norm_variance_floor)
         except (np.linalg.LinAlgError, ValueError) as exc:
-            self._rejected += 1
-            return self._estimate(cycle, False, float("nan"), f"rejected: update failed ({exc})")
+            return self._refuse(meas, f"update failed ({exc})")
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))):
-            self._rejected += 1
-            return self._estimate(cycle, False, float("nan"), "rejected: update produced non-finite values")
+            return self._refuse(meas, "update produced non-finite values")
         if cfg.gate_enabled and nis > self._gate:
-            self._rejected += 1
-            return self._estimate(cycle, False, nis, f"rejected: gate (NIS {nis:.3g} > {self._gate:.3g})")
+            return self._refuse(meas, f"gate (NIS {nis:.3g} > {self._gate:.3g})", nis)
         self._x, self._p = x, p
-        return self._estimate(cycle, True, nis, "")
+        return self._estimate(self._cycle_of(meas), True, nis, "")
 
-    def on_command(self, command: ThrusterCommand, next_epoch: float) -> None:
+    def propagate(self, command: ThrusterCommand, next_epoch: float) -> None:
         """PRPESA to ``next_epoch`` (the target is torque-free: the command is not needed)."""
-        try:
-            te = float(next_epoch)
-        except (TypeError, ValueError):
-            te = float("nan")
-        if not math.isfinite(te) or te <= self._epoch + self.config.epoch_tolerance_s:
-            self._rejected += 1
-            self._note = f"propagation refused: next_epoch {next_epoch!r} not after epoch {self._epoch:.6f} s"
+        te = self._next_epoch(next_epoch)
+        if te is None:
             return
         x, p = dyn.prpesa(
-            self._x, self._p, te - self._epoch, self._inertia_inv, self._q, self.config.max_step_s, self.config.rk2_form
+            self._x, self._p, te - self.epoch, self._inertia_inv, self._q, self.config.max_step_s, self.config.rk2_form
         )
         if np.all(np.isfinite(x)) and np.all(np.isfinite(p)):
             self._x, self._p = x, p
         else:  # cannot happen with finite inputs; keep the state and say so
             self._rejected += 1
-            self._note = "propagation produced non-finite values; state kept"
-        self._epoch = te
-        self._updated = False
-
-    def _estimate(self, cycle: int, used: bool, nis: float, reason: str, valid: bool = True) -> AttitudeEstimate:
-        if self._note:
-            reason = f"{reason}; {self._note}" if reason else self._note
-            self._note = ""
-        return AttitudeEstimate(
-            cycle=cycle,
-            t=self._epoch,
-            state=self._x.copy(),
-            cov=self._p.copy(),
-            measurement_used=used,
-            rejected_total=self._rejected,
-            nis=nis,
-            valid=valid,
-            reason=reason,
-        )
-
-
+            self._add_note("propagation produced non-finite values; state kept")
+        self._moved_to(te)

@@ -29,13 +29,15 @@ from scipy import linalg
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.constants import N_THRUSTERS
 from avrd_common.geometry import ThrusterLayout
 from avrd_common.stats import chi2_ppf
 from avrd_common.types import NavMeasurement, PositionEstimate, ThrusterCommand
 
-from ..config import N_THRUSTERS, PositionFilterConfig
+from ..config import PositionFilterConfig
 from . import propes
-from .validation import check_spd, check_stamp, check_unit_quaternion, check_vector
+from .filter_base import FilterStage
+from .validation import check_spd, check_unit_quaternion, check_vector
 
 
 @dataclass
@@ -84,16 +86,17 @@ def incorp(
     return UpdateResult(x_new, 0.5 * (p_new + p_new.T), nis, True)
 
 
-class PositionFilterStage:
+class PositionFilterStage(FilterStage[PositionEstimate]):
     """The position-filter stage: INCORP at each measurement epoch, PROPES to the next (DOCK steps 12, 18).
 
     ``rejected_total`` counts refused inputs: measurements with bad content or stamp, gated measurements,
     refused IMU samples and thruster commands, and a bad ``next_epoch``. A refused input never changes the state.
     """
 
-    def __init__(self, config: PositionFilterConfig, layout: ThrusterLayout, initial_mass: float, t0: float) -> None:
-        if not isinstance(t0, (int, float)) or not math.isfinite(t0):
-            raise ValueError(f"t0 must be a finite time, got {t0!r}")
+    estimate_type = PositionEstimate
+
+    def __init__(self, config: PositionFilterConfig, layout: ThrusterLayout, initial_mass: float,
+                 t0: float | None = None) -> None:
         if not isinstance(initial_mass, (int, float)) or not math.isfinite(initial_mass) or initial_mass <= 0:
             raise ValueError(f"initial_mass must be a positive finite mass, got {initial_mass!r}")
         fm = np.asarray(layout.force_matrix, dtype=float)
@@ -102,22 +105,23 @@ class PositionFilterStage:
         self.config = config
         self.layout = layout
         self._force = fm
+        self._initial_mass = float(initial_mass)
         self._sigmas = np.asarray(config.thrust_sigmas(), dtype=float)
         self._mis = math.radians(config.thrust_misalignment_sigma_deg)
         self._gate = gate_threshold(config.gate_probability) if config.gate_enabled else None
         self._qc = np.diag([config.q_position_m2] * 3 + [config.q_velocity_m2s2] * 3)
+        super().__init__(config.epoch_tolerance_s, t0)
+
+    def _reset_state(self) -> None:
+        config = self.config
         self._x = np.asarray(config.initial_state, dtype=float).copy()
         self._p = np.diag(np.asarray(config.initial_cov_diag, dtype=float))
         self._aug: list[tuple[int, int]] = []  # firing keys carried as consider states, in P order
         self._firings: list[propes.Firing] = []  # known firings not yet finished
-        self._mass = float(initial_mass)
-        self._min_mass = min(config.empty_mass, float(initial_mass))
+        self._mass = self._initial_mass
+        self._min_mass = min(config.empty_mass, self._initial_mass)
         self._rot: np.ndarray | None = None  # A_cᵀ from the latest IMU sample
-        self._epoch = float(t0)
-        self._updated = False
-        self._rejected = 0
         self._serial = 0
-        self._note = ""
 
     # --- read-only views -------------------------------------------------------------------
     @property
@@ -129,69 +133,49 @@ class PositionFilterStage:
         return self._p[:6, :6].copy()
 
     @property
-    def epoch(self) -> float:
-        return self._epoch
-
-    @property
     def mass(self) -> float:
         """Estimated chase mass, kg (m0 − AK Σ F t)."""
         return self._mass
 
-    @property
-    def rejected_total(self) -> int:
-        return self._rejected
+    def _state_and_cov(self) -> tuple[np.ndarray, np.ndarray]:
+        return self._x.copy(), self._p[:6, :6].copy()
 
-    # --- stage API -------------------------------------------------------------------------
-    def on_measurement(self, meas: NavMeasurement) -> PositionEstimate:
+    # --- the two equations -----------------------------------------------------------------
+    def update(self, meas: NavMeasurement) -> PositionEstimate:
         """INCORP at ``meas.t`` (== the filter epoch), or dead reckoning if the measurement is invalid."""
-        cfg = self.config
-        cycle = int(getattr(meas, "cycle", -1))
-        reason = check_stamp(getattr(meas, "t", None), self._epoch, cfg.epoch_tolerance_s, self._updated)
-        if reason:
-            self._rejected += 1
-            return self._estimate(cycle, False, float("nan"), f"rejected: {reason}", valid=False)
-        self._updated = True
+        refused = self._admit(meas)
+        if refused is not None:
+            return refused
         self._take_imu(getattr(meas, "imu", None))
         if not getattr(meas, "valid", False):
-            why = getattr(meas, "reason", "") or "invalid measurement"
-            return self._estimate(cycle, False, float("nan"), f"dead reckoning: {why}")
+            return self._dead_reckoning(meas)
         reason = check_vector(getattr(meas, "chase_position", None), 3, "chase_position") or check_spd(
             getattr(meas, "position_cov", None), 3, "position_cov"
         )
         if reason:
-            self._rejected += 1
-            return self._estimate(cycle, False, float("nan"), f"rejected: {reason}")
+            return self._refuse(meas, reason)
         z = np.asarray(meas.chase_position, dtype=float)
         r = np.asarray(meas.position_cov, dtype=float)
         try:
             res = incorp(self._x, self._p, z, 0.5 * (r + r.T), self._gate)
         except (np.linalg.LinAlgError, ValueError) as exc:
-            self._rejected += 1
-            return self._estimate(cycle, False, float("nan"), f"rejected: update failed ({exc})")
+            return self._refuse(meas, f"update failed ({exc})")
         if not res.accepted:
-            self._rejected += 1
-            return self._estimate(cycle, False, res.nis, f"rejected: {res.reason}")
+            return self._refuse(meas, res.reason, res.nis)
         if not (np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.p))):
-            self._rejected += 1
-            return self._estimate(cycle, False, res.nis, "rejected: update produced non-finite values")
+            return self._refuse(meas, "update produced non-finite values", res.nis)
         self._x, self._p = res.x, res.p
-        return self._estimate(cycle, True, res.nis, "")
+        return self._estimate(self._cycle_of(meas), True, res.nis, "")
 
-    def on_command(self, command: ThrusterCommand, next_epoch: float) -> None:
+    def propagate(self, command: ThrusterCommand, next_epoch: float) -> None:
         """PROPES from the filter epoch to ``next_epoch`` with every firing overlapping that interval.
 
         A refused command (bad shape, NaN or negative durations, stamp before the epoch) is counted and left
         out; the propagation still happens. A bad ``next_epoch`` (not finite, not after the epoch) refuses the
         whole call and leaves the state untouched.
         """
-        cfg = self.config
-        try:
-            te = float(next_epoch)
-        except (TypeError, ValueError):
-            te = float("nan")
-        if not math.isfinite(te) or te <= self._epoch + cfg.epoch_tolerance_s:
-            self._rejected += 1
-            self._add_note(f"propagation refused: next_epoch {next_epoch!r} not after epoch {self._epoch:.6f} s")
+        te = self._next_epoch(next_epoch)
+        if te is None:
             return
         firings = list(self._firings)
         reason = self._check_command(command)
@@ -225,14 +209,14 @@ class PositionFilterStage:
             return "command time is not a number"
         if not math.isfinite(t):
             return "command time is not finite"
-        if t < self._epoch - self.config.epoch_tolerance_s:
-            return f"command time {t:.6f} s is before the filter epoch {self._epoch:.6f} s"
+        if t < self.epoch - self.config.epoch_tolerance_s:
+            return f"command time {t:.6f} s is before the filter epoch {self.epoch:.6f} s"
         return ""
 
     def _new_firings(self, command: ThrusterCommand) -> list[propes.Firing]:
         self._serial += 1
         out = []
-        t = max(float(command.t), self._epoch)
+        t = max(float(command.t), self.epoch)
         for j, d in enumerate(np.asarray(command.durations, dtype=float)):
             if d <= 0.0:
                 continue
@@ -247,7 +231,7 @@ class PositionFilterStage:
 
     def _propagate(self, firings: list[propes.Firing], te: float) -> None:
         cfg = self.config
-        ta = self._epoch
+        ta = self.epoch
         overlapping = [f for f in firings if f.t_start < te and f.t_end > ta]
         carried = {k: i for i, k in enumerate(self._aug)}
         new = [f for f in overlapping if f.key not in carried]
@@ -295,24 +279,4 @@ class PositionFilterStage:
         self._aug = [keys[i] for i in keep]
         self._firings = [f for f in firings if f.t_end > te + tol]
         self._mass = res.mass
-        self._epoch = te
-        self._updated = False
-
-    def _add_note(self, note: str) -> None:
-        self._note = f"{self._note}; {note}" if self._note else note
-
-    def _estimate(self, cycle: int, used: bool, nis: float, reason: str, valid: bool = True) -> PositionEstimate:
-        if self._note:
-            reason = f"{reason}; {self._note}" if reason else self._note
-            self._note = ""
-        return PositionEstimate(
-            cycle=cycle,
-            t=self._epoch,
-            state=self._x.copy(),
-            cov=self._p[:6, :6].copy(),
-            measurement_used=used,
-            rejected_total=self._rejected,
-            nis=nis,
-            valid=valid,
-            reason=reason,
-        )
+        self._moved_to(te)

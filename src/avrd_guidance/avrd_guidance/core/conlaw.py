@@ -29,7 +29,7 @@ from typing import Literal
 
 import numpy as np
 
-from avrd_common import constants as c
+from avrd_common import rigid_body as rb
 
 from ..config import GuidanceConfig
 
@@ -37,9 +37,8 @@ Profile = Literal["phase3", "phase2"]
 
 
 def chase_inertia_diag(mass: float) -> np.ndarray:
-    """Chase principal inertia (kg·m²) for the current mass: INERCV + FULDIS·(m − MEMPTV)."""
-    fuel = max(float(mass) - c.EMPTY_MASS, 0.0)
-    return np.asarray(c.EMPTY_INERTIA_DIAG) + np.asarray(c.FUEL_INERTIA_PER_KG_DIAG) * fuel
+    """Chase principal inertia (kg·m²) for the current mass: INERCV + FULDIS·(m − MEMPTV) (rigid_body)."""
+    return rb.chase_inertia_diag(mass)
 
 
 def deadbands(config: GuidanceConfig, profile: Profile) -> tuple[float, float]:

@@ -33,14 +33,24 @@ Choices (seed unclear, documented):
 """
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.constants import N_THRUSTERS
 from avrd_common.geometry import Geometry, ThrusterLayout
-from avrd_common.types import AttitudeEstimate, ImuSample, NavMeasurement, PositionEstimate, ThrusterCommand
+from avrd_common.types import (
+    AttitudeEstimate,
+    GuidanceInput,
+    GuidanceOutput,
+    GuidanceStatus,
+    ImuSample,
+    Lens,
+    NavMeasurement,
+    ThrusterCommand,
+)
 
 from ..config import GuidanceConfig
 from .rpy import aid_centering_errors, predicted_rpy_errors, target_body_rate
@@ -71,31 +81,28 @@ def _pd(cov: object, n: int) -> np.ndarray | None:
 class PaperGuidance:
     """The report's guidance for one profile; one :meth:`step` per decision cycle."""
 
-    def __init__(
-        self,
-        config: GuidanceConfig,
-        profile: Literal["phase3", "phase2"],
-        layout: ThrusterLayout,
-        geometry: Geometry,
-    ) -> None:
+    def __init__(self, config: GuidanceConfig, profile: Literal["phase3", "phase2"], geometry: Geometry) -> None:
         if profile not in ("phase3", "phase2"):
             raise ValueError(f"profile must be 'phase3' or 'phase2', got {profile!r}")
         self.config = config
         self.profile = profile
-        self.layout = layout
+        self.layout: ThrusterLayout = config.vehicle.layout()
         self.geometry = geometry
-        self.mass = float(config.initial_mass_kg)
+        self._inv_i_t = 1.0 / np.asarray(config.target_inertia_diag, dtype=float)
+        self.reset()
+
+    def reset(self) -> None:
+        self.mass = self.config.vehicle.mass()
         self._imu: ImuSample | None = None
         self._raw_q_t: np.ndarray | None = None
         self._last: ThrusterCommand | None = None
         self._aid_lost = 0  # consecutive cycles without a valid measurement
-        self._inv_i_t = 1.0 / np.asarray(config.target_inertia_diag, dtype=float)
 
     # --- helpers ----------------------------------------------------------------------------------
-    def _hold(self, cycle: int, t_cmd: float, reason: str, lens: str = "long") -> tuple[ThrusterCommand, dict]:
-        cmd = ThrusterCommand(cycle, t_cmd, np.zeros(14), lens, "hold", reason)  # type: ignore[arg-type]
+    def _hold(self, cycle: int, t_cmd: float, reason: str, lens: Lens = "long") -> GuidanceOutput:
+        cmd = ThrusterCommand(cycle, t_cmd, np.zeros(N_THRUSTERS), lens, "hold", reason)
         self._last = cmd
-        return cmd, {"mode": "hold", "hold_reason": reason, "goal": np.full(3, np.nan), "profile": self.profile}
+        return GuidanceOutput(cmd, GuidanceStatus(cycle, t_cmd, "hold", reason, self.profile))
 
     def _target(self, att: AttitudeEstimate | None, meas: NavMeasurement) -> tuple[np.ndarray, np.ndarray, float] | str:
         """(q_t, L, epoch) or a hold reason."""
@@ -118,15 +125,17 @@ class PaperGuidance:
         return x[:4] / np.linalg.norm(x[:4]), x[4:], float(att.t)
 
     # --- one decision cycle -----------------------------------------------------------------------
-    def step(
-        self,
-        cycle: int,
-        t_cmd: float,
-        pos: PositionEstimate,
-        att: AttitudeEstimate | None,
-        meas: NavMeasurement,
-    ) -> tuple[ThrusterCommand, dict[str, Any]]:
-        """Thruster command for the cycle and the guidance status (mode, goal, margins, errors)."""
+    def step(self, inputs: GuidanceInput) -> GuidanceOutput:
+        """Thruster command for the cycle of ``inputs.measurement`` and the guidance status.
+
+        The command takes effect at the thruster command change, COMMAND_OFFSET after the cycle's first flash,
+        i.e. COMMAND_OFFSET − MEASUREMENT_OFFSET after the measurement epoch (DOCK, docs/seed-digest.md §2).
+        """
+        meas, pos, att = inputs.measurement, inputs.position, inputs.attitude
+        if meas is None or pos is None:
+            raise ValueError("paper guidance needs the measurement and the position estimate of the cycle")
+        cycle = int(meas.cycle)
+        t_cmd = meas.t - c.MEASUREMENT_OFFSET + c.COMMAND_OFFSET
         self._aid_lost = 0 if meas.valid else self._aid_lost + 1
         state = _finite_array(pos.state, (6,))
         if state is None:
@@ -179,13 +188,8 @@ class PaperGuidance:
         durations = np.clip(durations, 0.0, c.CYCLE_DT)
         self.mass -= c.FUEL_PER_IMPULSE * float(self.layout.forces @ durations)
         lens = lens_for_range(float(np.linalg.norm(x_cmd)), self.config)
-        cmd = ThrusterCommand(cycle, t_cmd, durations, lens, status["mode"])  # type: ignore[arg-type]
+        cmd = ThrusterCommand(cycle, t_cmd, durations, lens, status.mode)
         self._last = cmd
-        status.update(
-            profile=self.profile,
-            hold_reason="",
-            measurement_valid=bool(meas.valid),
-            mass_kg=self.mass,
-            errors_deg=status["rpy_errors_deg"],
-        )
-        return cmd, status
+        status.cycle, status.t, status.profile = cycle, t_cmd, self.profile
+        status.measurement_valid, status.mass_kg = bool(meas.valid), self.mass
+        return GuidanceOutput(cmd, status)

@@ -7,8 +7,8 @@ deadbands and capped closing speed, minimum-fuel pulse allocation) on the chase 
 command time, with zero position covariance (no σ margin, no back-away) and no anticipation: instead the
 goal's velocity ω × r is fed forward, so the chase matches the motion of the docking port.
 
-The truth may refer to an earlier instant than the command (the node hands over the 4th-flash truth,
-0.6333 s before the command time): it is then carried to ``t_cmd`` ballistically, plus the part of the
+The truth refers to an earlier instant than the command (the 4th-flash truth, 0.6333 s before the command
+time): it is then carried to ``t_cmd`` ballistically, plus the part of the
 previous command fired after the truth's instant, with both attitudes moved on at their body rates.
 """
 from __future__ import annotations
@@ -17,8 +17,9 @@ import numpy as np
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.constants import N_THRUSTERS
 from avrd_common.geometry import Geometry, ThrusterLayout
-from avrd_common.types import ChaseTruth, TargetTruth, ThrusterCommand
+from avrd_common.types import GuidanceInput, GuidanceOutput, GuidanceStatus, ThrusterCommand
 
 from ..config import GuidanceConfig
 from .thrust import Knowledge, lens_for_range, plan, unseen_dv
@@ -32,23 +33,30 @@ def _finite(*arrays: object) -> bool:
 
 
 class OracleGuidance:
-    """Perfect-knowledge guidance: one :class:`ThrusterCommand` per decision cycle."""
+    """Perfect-knowledge guidance: one command per decision cycle, from the truth of its 4th flash."""
 
-    def __init__(self, config: GuidanceConfig, layout: ThrusterLayout, geometry: Geometry) -> None:
+    def __init__(self, config: GuidanceConfig, geometry: Geometry) -> None:
         self.config = config
-        self.layout = layout
+        self.layout: ThrusterLayout = config.vehicle.layout()
         self.geometry = geometry
-        self.last_status: dict = {}
+        self.reset()
+
+    def reset(self) -> None:
         self._last: ThrusterCommand | None = None
 
-    def step(self, cycle: int, t_cmd: float, chase: ChaseTruth, target: TargetTruth) -> ThrusterCommand:
-        """Command from the truth at ``t_cmd``; non-finite truth ⇒ hold (all durations 0) with a reason."""
+    def step(self, inputs: GuidanceInput) -> GuidanceOutput:
+        """Command from the truth at the command time; non-finite truth ⇒ hold (all durations 0) with a reason."""
+        ci = inputs.truth
+        if ci is None:
+            raise ValueError("oracle guidance needs the truth of the cycle")
+        cycle, t_cmd = int(ci.cycle), ci.t0 + c.COMMAND_OFFSET
+        chase, target = ci.flashes[-1].chase, ci.flashes[-1].target
         ok = _finite(chase.position, chase.velocity, chase.attitude, chase.rate_body, chase.mass, chase.t,
                      target.attitude, target.angular_momentum, target.rate_body, target.t, t_cmd)
         if not ok or chase.mass <= 0.0 or np.linalg.norm(chase.attitude) == 0.0 or np.linalg.norm(target.attitude) == 0:
-            self.last_status = {"mode": "hold", "hold_reason": "non-finite or degenerate truth"}
-            self._last = ThrusterCommand(cycle, t_cmd, np.zeros(14), "long", "hold", "non-finite or degenerate truth")
-            return self._last
+            why = "non-finite or degenerate truth"
+            self._last = ThrusterCommand(cycle, t_cmd, np.zeros(N_THRUSTERS), "long", "hold", why)
+            return GuidanceOutput(self._last, GuidanceStatus(cycle, t_cmd, "hold", why, "oracle"))
         w_c = np.asarray(chase.rate_body, dtype=float)
         w_t = np.asarray(target.rate_body, dtype=float)
         q_c = qt.integrate_body_rate(qt.normalize(chase.attitude), w_c, max(t_cmd - chase.t, 0.0))
@@ -67,9 +75,8 @@ class OracleGuidance:
             pos_cov=np.zeros((3, 3)),
         )
         durations, status = plan(know, self.config, self.layout, self.geometry, "phase3", anticipate=False)
-        status["hold_reason"] = ""
-        self.last_status = status
         durations = np.clip(durations, 0.0, c.CYCLE_DT)
-        lens = lens_for_range(status["range_m"], self.config)
-        self._last = ThrusterCommand(cycle, t_cmd, durations, lens, status["mode"])  # type: ignore[arg-type]
-        return self._last
+        lens = lens_for_range(status.range_m, self.config)
+        self._last = ThrusterCommand(cycle, t_cmd, durations, lens, status.mode)
+        status.cycle, status.t, status.profile, status.mass_kg = cycle, t_cmd, "oracle", float(chase.mass)
+        return GuidanceOutput(self._last, status)

@@ -23,6 +23,7 @@ import numpy as np
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common import rigid_body as rb
 
 TARGET_MINUS_Y = np.array([0.0, -1.0, 0.0])
 
@@ -51,8 +52,8 @@ def aid_centering_errors(
 
 
 def target_body_rate(q_t: np.ndarray, l_primary: np.ndarray, inv_inertia_diag: np.ndarray) -> np.ndarray:
-    """Eq [15]: target body rate ω = I⁻¹ A_t(q) L, with L in the primary frame."""
-    return np.asarray(inv_inertia_diag, dtype=float) * (qt.dcm(q_t) @ np.asarray(l_primary, dtype=float))
+    """Eq [15]: target body rate ω = I⁻¹ A_t(q) L, with L in the primary frame (:func:`rigid_body.body_rate`)."""
+    return rb.body_rate(q_t, l_primary, inv_inertia_diag)
 
 
 def euler_target_attitude(q_t: np.ndarray, w_t_body: np.ndarray, dt: float) -> np.ndarray:

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from avrd_common import quaternion as qt
+from avrd_common import rigid_body as rb
 
 from ..config import GuidanceConfig
 from .rpy import target_body_rate
@@ -61,21 +62,7 @@ def predict_attitude_rk2(
     q: np.ndarray, l_primary: np.ndarray, inv_inertia_diag: np.ndarray, horizon: float, max_step: float = 2.0
 ) -> np.ndarray:
     """Torque-free attitude ``horizon`` s ahead by RK2 (Heun, eq [3]–[6]), L constant in the primary frame."""
-    q = qt.normalize(q)
-    if horizon <= 0.0:
-        return q
-    n = max(1, int(np.ceil(horizon / max_step)))
-    h = horizon / n
-
-    def qdot(qq: np.ndarray) -> np.ndarray:
-        return 0.5 * qt.qmul(qq, np.concatenate([target_body_rate(qq, l_primary, inv_inertia_diag), [0.0]]))
-
-    for _ in range(n):
-        k1 = qdot(q) * h
-        q_trial = qt.normalize(q + k1)
-        k2 = qdot(q_trial) * h
-        q = qt.normalize(q + 0.5 * (k1 + k2))
-    return q
+    return rb.predict_attitude(q, l_primary, inv_inertia_diag, horizon, max_step)
 
 
 def sigma_margin(pos_cov: np.ndarray, range_m: float, config: GuidanceConfig) -> float:

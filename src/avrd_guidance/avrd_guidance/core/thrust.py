@@ -23,13 +23,12 @@ straight path is clear, no misalignment allowance is added, and the fixture tips
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from avrd_common import quaternion as qt
 from avrd_common.geometry import Geometry, ThrusterLayout
-from avrd_common.types import ThrusterCommand
+from avrd_common.types import GuidanceStatus, ThrusterCommand
 
 from ..config import GuidanceConfig
 from .allocate import impulse_durations
@@ -70,8 +69,11 @@ def plan(
     profile: Profile = "phase3",
     anticipate: bool = True,
     errors: np.ndarray | None = None,
-) -> tuple[np.ndarray, dict[str, Any]]:
-    """Durations (14,) and a status dict for one cycle. ``errors``: RPY's (roll, pitch, yaw), else computed now."""
+) -> tuple[np.ndarray, GuidanceStatus]:
+    """Durations (14,) and the status (cycle and time left to the caller) for one cycle.
+
+    ``errors``: RPY's (roll, pitch, yaw), else computed now.
+    """
     a_c, a_t = qt.dcm(k.q_c), qt.dcm(k.q_t)
     h_dt, h_dc = geometry.target_docking_tip, geometry.chase_docking_tip
     pos_state = np.concatenate([k.chase_pos, k.chase_vel])
@@ -102,33 +104,15 @@ def plan(
 
     mode = "box" if tc.in_box else "approach"
     mode = "backaway" if back else "detour" if mod.modified else "final" if final else mode
-    status: dict[str, Any] = {
-        "mode": mode,
-        # keys of avrd_msgs/GuidanceStatus (attitude_error is yaw, pitch, roll in rad there)
-        "range_estimate": rng,
-        "attitude_error": np.array([errors[2], errors[1], errors[0]]),
-        "safety_margin": goal.sigma_margin_m,
-        "misalignment_allowance": goal.misalign_allowance_m,
-        "anticipation_time": goal.anticipation_s,
-        "goal": goal_pos,
-        "setgol_goal": goal.position,
-        "goal_velocity": goal_vel,
-        "anticipation_s": goal.anticipation_s,
-        "standoff_m": goal.standoff_m,
-        "sigma_margin_m": goal.sigma_margin_m,
-        "misalign_allowance_m": goal.misalign_allowance_m,
-        "misalignment_deg": goal.misalignment_deg,
-        "modgol_closest_m": mod.closest_approach,
-        "clearance_m": clearance,
-        "sigma_m": sigma,
-        "aid_lost_cycles": int(k.aid_lost_cycles),
-        "tip_distance_m": tip_distance,
-        "range_m": rng,
-        "rpy_errors_deg": np.degrees(errors),
-        "rpy_rates_deg_s": np.degrees(rates),
-        "dv_body": tc.dv_body,
-        "torque_impulse": torque_impulse,
-    }
+    status = GuidanceStatus(
+        cycle=-1, t=float("nan"), mode=mode, goal=goal_pos, setgol_goal=goal.position, goal_velocity=goal_vel,
+        range_m=rng, tip_distance_m=tip_distance, rpy_errors=np.asarray(errors, dtype=float),
+        rpy_error_rates=np.asarray(rates, dtype=float), anticipation_s=goal.anticipation_s,
+        standoff_m=goal.standoff_m, sigma_margin_m=goal.sigma_margin_m,
+        misalign_allowance_m=goal.misalign_allowance_m, misalignment_deg=goal.misalignment_deg,
+        modgol_closest_m=mod.closest_approach, clearance_m=clearance, sigma_m=sigma,
+        aid_lost_cycles=int(k.aid_lost_cycles), dv_body=tc.dv_body, torque_impulse=torque_impulse,
+    )
     return durations, status
 
 

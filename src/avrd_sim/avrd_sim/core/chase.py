@@ -28,23 +28,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common import rigid_body as rb
 from avrd_common.geometry import ThrusterLayout
 from avrd_common.types import ChaseTruth
-
-from .target import body_rate_fast, quaternion_rate
 
 Vec = NDArray[np.float64]
 
 STATE_SIZE = 14
 POS, VEL, MOM, ATT, MASS = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 13), 13
 
-_I0 = np.array(c.EMPTY_INERTIA_DIAG, dtype=float)
-_IF = np.array(c.FUEL_INERTIA_PER_KG_DIAG, dtype=float)
-
 
 def inertia_diag(mass: float) -> Vec:
     """I(m) = INERCV + FULDIS·(m − MEMPTV), diagonal, kg·m² (COMPKn)."""
-    return _I0 + _IF * (mass - c.EMPTY_MASS)
+    return rb.chase_inertia_diag(mass)
 
 
 def thrust_effects(layout: ThrusterLayout, magnitude: ArrayLike) -> tuple[Vec, Vec, float]:
@@ -92,16 +88,12 @@ def chase_derivative(t: float, y: list[float], force_body: tuple[float, float, f
     sn, cn = math.sin(n * t), math.cos(n * t)
     proj3 = 3.0 * (rx * sn + rz * cn)
     n2 = n * n
-    df = m - c.EMPTY_MASS
-    ix = c.EMPTY_INERTIA_DIAG[0] + c.FUEL_INERTIA_PER_KG_DIAG[0] * df
-    iy = c.EMPTY_INERTIA_DIAG[1] + c.FUEL_INERTIA_PER_KG_DIAG[1] * df
-    iz = c.EMPTY_INERTIA_DIAG[2] + c.FUEL_INERTIA_PER_KG_DIAG[2] * df
-    w = body_rate_fast(q, lx, ly, lz, ix, iy, iz)
+    w = rb.body_rate_floats(q, lx, ly, lz, *rb.chase_inertia_floats(m))
     return [
         vx, vy, vz,
         fx / m + n2 * (proj3 * sn - rx), fy / m - n2 * ry, fz / m + n2 * (proj3 * cn - rz),
         tx, ty, tz,
-        *quaternion_rate(q, *w),
+        *rb.quaternion_rate_floats(q, *w),
         mdot,
     ]
 
@@ -109,8 +101,7 @@ def chase_derivative(t: float, y: list[float], force_body: tuple[float, float, f
 def rate_body(state: ArrayLike) -> Vec:
     """Chase body rate ω = I(m)⁻¹ A(q) L (ANGVEC)."""
     y = np.asarray(state, dtype=float)
-    q = y[ATT]
-    return (qt.dcm(q) @ y[MOM]) / (q @ q) / inertia_diag(y[MASS])
+    return rb.body_rate_any_norm(y[ATT], y[MOM], inertia_diag(y[MASS]))
 
 
 def to_truth(t: float, state: ArrayLike) -> ChaseTruth:

@@ -22,32 +22,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from avrd_common import quaternion as qt
+from avrd_common import rigid_body as rb
 from avrd_common.geometry import Geometry
+from avrd_common.outcomes import Outcome
 
 Vec = NDArray[np.float64]
-OutcomeKind = Literal["docked", "crashed", "fuel_exhausted", "time_limit", "target_lost"]
 
 CRASH_TOLERANCE = 1e-3
 """Bodies closer than 1 mm count as touching."""
-
-
-@dataclass
-class Outcome:
-    """How a run ended, with the docking metrics at that instant."""
-
-    kind: OutcomeKind
-    t: float
-    closing_speed_mps: float
-    lateral_miss_m: float
-    misalignment_deg: float
-    fuel_used_kg: float
-    tip_distance_m: float = float("nan")
 
 
 @dataclass
@@ -154,16 +141,15 @@ def is_crashed(chase_position: ArrayLike, chase_attitude: ArrayLike, target_atti
 def tip_distance(chase_position: ArrayLike, chase_attitude: ArrayLike, target_attitude: ArrayLike,
                  geometry: Geometry) -> float:
     """Distance between the chase fixture tip (HDC) and the target fixture tip (HDT), m."""
-    p_c = np.asarray(chase_position, float) + qt.rotate_to_primary(chase_attitude, geometry.chase_docking_tip)
-    p_t = qt.rotate_to_primary(target_attitude, geometry.target_docking_tip)
-    return float(np.linalg.norm(p_c - p_t))
+    return float(rb.tip_distance(chase_position, chase_attitude, target_attitude, geometry.chase_docking_tip,
+                                 geometry.target_docking_tip))
 
 
 def detect(chase_position: ArrayLike, chase_attitude: ArrayLike, target_attitude: ArrayLike, geometry: Geometry,
-           docking_radius: float) -> Literal["docked", "crashed"] | None:
-    """DOKCHK plus the crash test: "docked" (takes precedence), "crashed", or None while clear."""
+           docking_radius: float) -> Outcome | None:
+    """DOKCHK plus the crash test: docked (takes precedence), crashed, or None while clear."""
     if tip_distance(chase_position, chase_attitude, target_attitude, geometry) <= docking_radius:
-        return "docked"
+        return Outcome.DOCKED
     if is_crashed(chase_position, chase_attitude, target_attitude, geometry):
-        return "crashed"
+        return Outcome.CRASHED
     return None

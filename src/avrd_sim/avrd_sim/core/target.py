@@ -16,11 +16,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from avrd_common import quaternion as qt
+from avrd_common import rigid_body as rb
 from avrd_common.constants import DEG_H_TO_RAD_S, FLASH_DT
 from avrd_common.types import TargetTruth
 from avrd_sim.config import TargetConfig
-
-from .rk4 import rk4_step
 
 Vec = NDArray[np.float64]
 
@@ -42,42 +41,14 @@ def tumble_axis_body(axis: str | ArrayLike) -> Vec:
 
 def rate_body(q: ArrayLike, angular_momentum: ArrayLike, inertia_diag: ArrayLike) -> Vec:
     """ω = I⁻¹ A(q) L (ANGVEC, 904); A is normalised by |q|² so a slightly non-unit RK4 stage still works."""
-    q = np.asarray(q, dtype=float)
-    return (qt.dcm(q) @ np.asarray(angular_momentum, dtype=float)) / (q @ q) / np.asarray(inertia_diag, dtype=float)
-
-
-def quaternion_rate(q: list[float], w1: float, w2: float, w3: float) -> list[float]:
-    """½ q ⊙ [ω; 0] on plain floats (eq [3]); the hot path of both truth bodies."""
-    x, y, z, s = q
-    return [
-        0.5 * (s * w1 + y * w3 - z * w2),
-        0.5 * (s * w2 + z * w1 - x * w3),
-        0.5 * (s * w3 + x * w2 - y * w1),
-        -0.5 * (x * w1 + y * w2 + z * w3),
-    ]
-
-
-def body_rate_fast(q: list[float], lx: float, ly: float, lz: float, ix: float, iy: float,
-                   iz: float) -> tuple[float, float, float]:
-    """Plain-float ω = I⁻¹ A(q) L / |q|² (same as :func:`rate_body`, no numpy overhead)."""
-    x, y, z, s = q
-    # A(q) v = (s² − v·v) L + 2 (v·L) v − 2 s (v × L)
-    nn = x * x + y * y + z * z + s * s
-    d = s * s - (x * x + y * y + z * z)
-    vl = x * lx + y * ly + z * lz
-    cx, cy, cz = y * lz - z * ly, z * lx - x * lz, x * ly - y * lx
-    return (
-        (d * lx + 2.0 * vl * x - 2.0 * s * cx) / (nn * ix),
-        (d * ly + 2.0 * vl * y - 2.0 * s * cy) / (nn * iy),
-        (d * lz + 2.0 * vl * z - 2.0 * s * cz) / (nn * iz),
-    )
+    return rb.body_rate_any_norm(q, angular_momentum, inertia_diag)
 
 
 def target_derivative(q: list[float], angular_momentum: tuple[float, float, float],
                       inertia_diag: tuple[float, float, float]) -> list[float]:
     """q̇ for the torque-free target (L constant, so it is not part of the integrated state)."""
-    w = body_rate_fast(q, *angular_momentum, *inertia_diag)
-    return quaternion_rate(q, *w)
+    w = rb.body_rate_floats(q, *angular_momentum, *inertia_diag)
+    return rb.quaternion_rate_floats(q, *w)
 
 
 def initial_target_state(cfg: TargetConfig) -> TargetTruth:
@@ -97,17 +68,6 @@ def propagate_target(truth: TargetTruth, dt: float, inertia_diag: ArrayLike, ste
     """Advance a target truth by ``dt`` with fixed RK4 sub-steps of ``step``, re-normalising q after each."""
     if not (np.isfinite(dt) and dt >= 0.0 and np.isfinite(step) and step > 0.0):
         raise ValueError(f"propagate_target: need dt >= 0 and step > 0, got {dt!r}, {step!r}")
-    inertia = tuple(float(v) for v in inertia_diag)
-    L = tuple(float(v) for v in truth.angular_momentum)
-
-    def f(_t: float, q: Vec) -> Vec:
-        return np.array(target_derivative(q.tolist(), L, inertia))
-
-    q = np.asarray(truth.attitude, dtype=float).copy()
-    t, t_end = truth.t, truth.t + dt
-    while t_end - t > 1e-12:
-        h = min(step, t_end - t)
-        q = rk4_step(f, t, q, h)
-        q /= np.linalg.norm(q)
-        t += h
-    return TargetTruth(t=t_end, attitude=q, angular_momentum=np.array(L), rate_body=rate_body(q, L, inertia))
+    q = rb.propagate_torque_free_rk4(truth.attitude, truth.angular_momentum, inertia_diag, dt, step)
+    L = np.asarray(truth.angular_momentum, dtype=float).copy()
+    return TargetTruth(t=truth.t + dt, attitude=q, angular_momentum=L, rate_body=rate_body(q, L, inertia_diag))

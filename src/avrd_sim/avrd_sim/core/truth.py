@@ -33,13 +33,15 @@ import numpy as np
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
+from avrd_common.constants import N_THRUSTERS
 from avrd_common.geometry import Geometry, ThrusterLayout
-from avrd_common.types import ChaseTruth, CycleInput, FlashTruth, Lens, TargetTruth, ThrusterCommand
+from avrd_common.outcomes import Outcome
+from avrd_common.types import ChaseTruth, CycleInput, EndState, FlashTruth, Lens, TargetTruth, ThrusterCommand
 from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig
 
 from . import chase as ch
 from .imu import imu_sample
-from .outcome import DockingMetrics, Outcome, detect, docking_metrics
+from .outcome import DockingMetrics, detect, docking_metrics
 from .rk4 import rk4_step_floats
 from .target import initial_target_state, target_derivative
 from .target import rate_body as target_rate_body
@@ -69,7 +71,14 @@ class TruthModel:
                                 + math.hypot(geometry.target_half_length, geometry.target_radius) + 0.01)
         self._sigma_thrust = float(chase.thrust_error_sigma)
         self._layout = layout
-        s_init, s_thrust, s_imu = np.random.SeedSequence(int(seed)).spawn(3)
+        self._seed = int(seed)
+        self._target_cfg, self._chase_cfg = target, chase
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to t = 0: the initial state drawn again from the same seed (INIPAR), no thrust, no outcome."""
+        target, chase = self._target_cfg, self._chase_cfg
+        s_init, s_thrust, s_imu = np.random.SeedSequence(self._seed).spawn(3)
         self._rng_init = np.random.default_rng(s_init)
         self._rng_thrust = np.random.default_rng(s_thrust)
         self._rng_imu = np.random.default_rng(s_imu)
@@ -89,10 +98,10 @@ class TruthModel:
             [ch.pack_state(pos, vel, np.zeros(3), att, c.EMPTY_MASS + chase.fuel_kg), tt.attitude]).tolist()
         self._t = 0.0
         self.cycle = 0
-        self.outcome: Outcome | None = None
+        self.outcome: EndState | None = None
         self._lens: Lens = "long"
-        self._off_time = np.full(14, -np.inf)  # absolute switch-off time of each thruster
-        self._gain = np.ones(14)  # 1 + ε of the current firing
+        self._off_time = np.full(N_THRUSTERS, -np.inf)  # absolute switch-off time of each thruster
+        self._gain = np.ones(N_THRUSTERS)  # 1 + ε of the current firing
         self._force = (0.0, 0.0, 0.0)
         self._torque = (0.0, 0.0, 0.0)
         self._mdot = 0.0
@@ -121,7 +130,7 @@ class TruthModel:
         return np.array(self._y)
 
     def chase_truth(self) -> ChaseTruth:
-        return ch.to_truth(self._t, self._y[:14])
+        return ch.to_truth(self._t, self._y[:ch.STATE_SIZE])
 
     def target_truth(self) -> TargetTruth:
         q = np.array(self._y[14:18])
@@ -148,12 +157,13 @@ class TruthModel:
         Raises ValueError when the durations are not 14 finite non-negative numbers or the lens is unknown.
         """
         d = np.asarray(command.durations, dtype=float)
-        if d.shape != (14,) or not np.all(np.isfinite(d)) or np.any(d < 0.0):
-            raise ValueError(f"ThrusterCommand.durations must be 14 finite values >= 0, got {command.durations!r}")
+        if d.shape != (N_THRUSTERS,) or not np.all(np.isfinite(d)) or np.any(d < 0.0):
+            raise ValueError(f"ThrusterCommand.durations must be {N_THRUSTERS} finite values >= 0, "
+                             f"got {command.durations!r}")
         if command.lens not in ("long", "short"):
             raise ValueError(f"ThrusterCommand.lens must be 'long' or 'short', got {command.lens!r}")
         self._lens = command.lens
-        eps = self._rng_thrust.standard_normal(14) * self._sigma_thrust
+        eps = self._rng_thrust.standard_normal(N_THRUSTERS) * self._sigma_thrust
         self._gain = np.maximum(1.0 + eps, 0.0)
         self._off_time = np.where(d > 0.0, self._t + d, -np.inf)
         self._next_change = -math.inf  # re-evaluate the thrust at the next sub-step
@@ -168,8 +178,8 @@ class TruthModel:
 
     # --- propagation ------------------------------------------------------------------------------
     def _deriv(self, t: float, y: list[float]) -> list[float]:
-        return (ch.chase_derivative(t, y[:14], self._force, self._torque, self._mdot)
-                + target_derivative(y[14:], self._target_L, self._target_inertia))
+        return (ch.chase_derivative(t, y[:ch.STATE_SIZE], self._force, self._torque, self._mdot)
+                + target_derivative(y[ch.STATE_SIZE:], self._target_L, self._target_inertia))
 
     def _update_thrust(self, t: float) -> None:
         """Force, torque and ṁ of the thrusters still on at t, and the next switch-off time."""
@@ -192,7 +202,7 @@ class TruthModel:
             if self._any_on:
                 fuel = self._y[ch.MASS] - c.EMPTY_MASS
                 if fuel <= 0.0:
-                    self._finish("fuel_exhausted")
+                    self._finish(Outcome.FUEL_EXHAUSTED)
                     return
                 if -self._mdot * h >= fuel:
                     h = fuel / -self._mdot
@@ -208,21 +218,21 @@ class TruthModel:
             self._t = t + h if t_end - (t + h) > _EPS_T else t_end
             kind = self._check()
             if kind is None and exhausted:
-                kind = "fuel_exhausted"
+                kind = Outcome.FUEL_EXHAUSTED
             if kind is None and self._t >= self._time_limit - _EPS_T:
-                kind = "time_limit"
+                kind = Outcome.TIME_LIMIT
             if kind is not None:
                 self._finish(kind)
                 return
         if self._t >= self._time_limit - _EPS_T:
-            self._finish("time_limit")
+            self._finish(Outcome.TIME_LIMIT)
 
     def _metrics(self) -> DockingMetrics:
         ct, tt = self.chase_truth(), self.target_truth()
         return docking_metrics(ct.position, ct.velocity, ct.attitude, ct.rate_body, tt.attitude, tt.rate_body,
                                self._geometry)
 
-    def _check(self) -> str | None:
+    def _check(self) -> Outcome | None:
         """docked (tips within the radius) before crashed (bodies touch); None while the run goes on."""
         y = self._y
         rng = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
@@ -230,13 +240,13 @@ class TruthModel:
             return None
         return detect(y[0:3], y[9:13], y[14:18], self._geometry, self._docking_radius)
 
-    def stop(self, kind: str) -> None:
+    def stop(self, outcome: Outcome) -> None:
         """End the run from outside the truth (``target_lost``: the camera has not seen the aid for too long)."""
         if self.outcome is None:
-            self._finish(kind)
+            self._finish(outcome)
 
-    def _finish(self, kind: str) -> None:
+    def _finish(self, outcome: Outcome) -> None:
         m = self._metrics()
-        self.outcome = Outcome(kind=kind, t=self._t, closing_speed_mps=m.closing_speed_mps,  # type: ignore[arg-type]
-                               lateral_miss_m=m.lateral_miss_m, misalignment_deg=m.misalignment_deg,
-                               fuel_used_kg=self.fuel_used, tip_distance_m=m.tip_distance_m)
+        self.outcome = EndState(outcome=outcome, t=self._t, closing_speed_mps=m.closing_speed_mps,
+                                lateral_miss_m=m.lateral_miss_m, misalignment_deg=m.misalignment_deg,
+                                fuel_used_kg=self.fuel_used, tip_distance_m=m.tip_distance_m)

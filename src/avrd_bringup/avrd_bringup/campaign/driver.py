@@ -1,0 +1,268 @@
+"""The campaign driver: check the input, plan, run every missing run on Dask, append each row as it completes.
+
+Every run is one task in a Dask worker process (a ``LocalCluster`` of ``processes=True, threads_per_worker=1``
+by default, or an existing scheduler) running :func:`avrd_bringup.campaign.task.execute`. The driver appends
+each row to ``DIR/results.jsonl`` as it completes (flushed and fsynced), so a crash loses at most the runs in
+flight; a restart with the same ``DIR`` skips every run_id already there (:mod:`.store`). A progress bar on
+stderr shows runs done, docked so far and the ETA. :func:`throughput` is the ``./avrd bench`` figure of a tiny
+campaign.
+"""
+from __future__ import annotations
+
+import contextlib
+import datetime as dt
+import os
+import pathlib
+import platform
+import shlex
+import tempfile
+import time
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+from avrd_common.outcomes import Outcome
+
+from .plan import (
+    AXES,
+    ENGINES,
+    PROFILES,
+    CampaignInputError,
+    RunSpec,
+    _check_scenarios,
+    _positive_float,
+    _positive_int,
+    num_text,
+    parse_names,
+    parse_rates,
+    plan,
+)
+from .store import CAMPAIGN, RESULTS, _check_same_campaign, _json_line, _write_json, read_results, repair_results
+from .summary import cell_summary, memory_profile
+from .task import _failed_row, execute
+
+CONNECT_TIMEOUT_S = 5.0
+
+
+def _connect(scheduler: str, timeout: float = CONNECT_TIMEOUT_S):
+    from distributed import Client
+
+    if not isinstance(scheduler, str) or not scheduler.strip():
+        raise CampaignInputError(f"scheduler: expected an address such as tcp://host:8786, got {scheduler!r}")
+    try:
+        return Client(scheduler, timeout=timeout, set_as_default=False)
+    except Exception as exc:  # OSError, TimeoutError, ValueError (bad address) ...
+        raise CampaignInputError(f"scheduler: cannot connect to {scheduler!r} within {timeout:g} s "
+                                 f"({type(exc).__name__}: {exc})") from None
+
+
+def _machine() -> dict[str, Any]:
+    import psutil
+
+    return {"cores": os.cpu_count(), "memory_gb": round(psutil.virtual_memory().total / 1e9, 2),
+            "python": platform.python_version(), "platform": platform.platform()}
+
+
+def _command(profiles, rates, axes, runs, workers, scheduler, out_dir, seed, time_limit_s, engine, keep_bags,
+             scenario) -> str:
+    parts = ["./avrd", "campaign", "--profiles", ",".join(profiles), "--rates", ",".join(map(num_text, rates)),
+             "--axes", ",".join(axes), "--runs", str(runs), "--workers", str(workers)]
+    if scheduler:
+        parts += ["--scheduler", scheduler]
+    parts += ["--out", str(out_dir), "--seed", str(seed), "--time-limit", num_text(time_limit_s), "--engine", engine]
+    if keep_bags:
+        parts.append("--keep-bags")
+    if scenario != "nominal":
+        parts += ["--scenario", scenario]
+    return shlex.join(parts)
+
+
+def _now() -> str:
+    return dt.datetime.now(dt.UTC).astimezone().isoformat(timespec="seconds")
+
+
+class _ProgressBar:
+    """Runs done / total, docked so far, elapsed and ETA, on stderr (rich)."""
+
+    def __init__(self, total: int, done: int, docked: int, enabled: bool) -> None:
+        self.docked, self.p = docked, None
+        if not enabled:
+            return
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self.p = Progress(TextColumn("[bold]campaign[/]"), BarColumn(), MofNCompleteColumn(),
+                          TextColumn("docked {task.fields[docked]}"), TimeElapsedColumn(),
+                          TextColumn("ETA"), TimeRemainingColumn(), console=Console(stderr=True))
+        self.task = self.p.add_task("runs", total=total, completed=done, docked=docked)
+        self.p.start()
+
+    def advance(self, row: dict[str, Any]) -> None:
+        self.docked += row.get("outcome") == Outcome.DOCKED
+        if self.p is not None:
+            self.p.update(self.task, advance=1, docked=self.docked)
+
+    def close(self) -> None:
+        if self.p is not None:
+            self.p.stop()
+
+
+def run_campaign(
+    profiles: Sequence[str] | str,
+    rates: Sequence[float] | str,
+    axes: Sequence[str] | str,
+    runs: int,
+    out_dir: pathlib.Path | str,
+    workers: int = 2,
+    scheduler: str | None = None,
+    campaign_seed: int = 0,
+    time_limit_s: float = 400.0,
+    engine: str = "graph",
+    keep_bags: bool = False,
+    progress: bool = True,
+    run_timeout_s: float = 300.0,
+    fail_run_ids: Iterable[str] = (),
+    scenario: str = "nominal",
+) -> dict[str, Any]:
+    """Run every (profile, axis, rate, index) not yet in ``out_dir/results.jsonl``; return the summary.
+
+    Raises ValueError naming the option, before anything runs or is written, for bad input (unknown profile,
+    axis or engine; empty, negative or non-numeric rates; runs or workers < 1; an unreachable scheduler).
+    """
+    profiles = parse_names(profiles, PROFILES, "profiles")
+    axes = parse_names(axes, AXES, "axes")
+    rates = parse_rates(rates)
+    runs = _positive_int(runs, "runs")
+    workers = _positive_int(workers, "workers")
+    if engine not in ENGINES:
+        raise CampaignInputError(f"engine: must be one of {', '.join(ENGINES)}, got {engine!r}")
+    time_limit_s = _positive_float(time_limit_s, "time_limit_s")
+    run_timeout_s = _positive_float(run_timeout_s, "run_timeout_s")
+    if isinstance(campaign_seed, bool) or not isinstance(campaign_seed, (int, np.integer)) or campaign_seed < 0:
+        raise CampaignInputError(f"campaign_seed: must be an integer >= 0, got {campaign_seed!r}")
+    if isinstance(fail_run_ids, str):
+        fail_run_ids = [fail_run_ids]
+    out = pathlib.Path(out_dir).resolve()
+    if out.exists() and not out.is_dir():
+        raise CampaignInputError(f"out_dir: {out} exists and is not a directory")
+    specs = plan(profiles, rates, axes, runs, int(campaign_seed), scenario=scenario, time_limit_s=time_limit_s,
+                 engine=engine, out_dir=str(out), keep_bags=keep_bags, run_timeout_s=run_timeout_s,
+                 fail_run_ids=fail_run_ids)
+    _check_scenarios(specs)
+    identity = {"campaign_seed": int(campaign_seed), "time_limit_s": time_limit_s, "engine": engine,
+                "scenario": scenario}
+    if (out / CAMPAIGN).is_file():
+        _check_same_campaign(out / CAMPAIGN, identity)
+    client = _connect(scheduler) if scheduler else None  # unreachable: ValueError before anything is written
+
+    started_wall, started = time.monotonic(), _now()
+    out.mkdir(parents=True, exist_ok=True)
+    results = out / RESULTS
+    repair_results(results)
+    previous = {r["run_id"]: r for r in read_results(results)}
+    todo = [s for s in specs if s.run_id not in previous]
+    done_rows = [previous[s.run_id] for s in specs if s.run_id in previous]
+    meta = {"profiles": profiles, "rates": rates, "axes": axes, "runs": runs, "campaign_seed": int(campaign_seed),
+            "workers": workers, "scheduler": scheduler, "started": started, "finished": None, "wall_time_s": None,
+            "machine": _machine(), "time_limit_s": time_limit_s,
+            "command": _command(profiles, rates, axes, runs, workers, scheduler, out, campaign_seed, time_limit_s,
+                                engine, keep_bags, scenario),
+            "engine": engine, "scenario": scenario, "run_timeout_s": run_timeout_s, "keep_bags": keep_bags,
+            "resumed": bool(previous), "skipped_runs": len(done_rows), "total_runs": len(specs)}
+    _write_json(out / CAMPAIGN, meta)
+
+    new_rows: list[dict[str, Any]] = []
+    bar = _ProgressBar(len(specs), len(done_rows), sum(r.get("outcome") == Outcome.DOCKED for r in done_rows),
+                       progress)
+    cluster = None
+    runs_started = runs_finished = None
+    try:
+        if todo:
+            if client is None:
+                cluster, client = _local_cluster(workers)
+            runs_started = time.monotonic()
+            new_rows = _execute_all(client, todo, results, bar)
+            runs_finished = time.monotonic()
+    finally:
+        bar.close()
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                client.close()
+            with contextlib.suppress(Exception):
+                cluster.close()
+        elif client is not None:
+            with contextlib.suppress(Exception):
+                client.close()
+    wall = round(time.monotonic() - started_wall, 3)
+    meta.update(finished=_now(), wall_time_s=wall)
+    _write_json(out / CAMPAIGN, meta)
+
+    order = {s.run_id: i for i, s in enumerate(specs)}
+    rows = sorted(done_rows + new_rows, key=lambda r: order.get(r["run_id"], len(order)))
+    by_status = {k: sum(r.get("status") == k for r in rows) for k in ("ok", "failed", "timeout")}
+    return {
+        "out_dir": str(out), "results": str(results), "total": len(specs), "ran": len(new_rows),
+        "skipped": len(done_rows), "docked": sum(r.get("outcome") == Outcome.DOCKED for r in rows),
+        "status": by_status, "cells": cell_summary(rows), "memory": memory_profile(read_results(results)),
+        "wall_time_s": wall,
+        "runs_wall_s": round(runs_finished - runs_started, 3) if runs_started and runs_finished else 0.0,
+        "workers": workers, "engine": engine,
+    }
+
+
+def _local_cluster(workers: int):
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return cluster, Client(cluster, set_as_default=False)
+
+
+def _execute_all(client, todo: Sequence[RunSpec], results: pathlib.Path, bar: _ProgressBar) -> list[dict[str, Any]]:
+    """Submit every run, append each row as it completes (flushed and fsynced), return the new rows."""
+    from distributed import as_completed
+
+    stamp = f"{os.getpid()}-{time.time_ns()}"
+    futures = {client.submit(execute, spec, key=f"avrd-run-{spec.run_id}-{stamp}", pure=False): spec
+               for spec in todo}
+    rows = []
+    with open(results, "a", encoding="utf-8") as fh:
+        for fut in as_completed(list(futures), loop=client.loop):
+            spec = futures[fut]
+            try:
+                row = fut.result()
+            except Exception as exc:  # the worker died or the task could not be run
+                row = _failed_row(spec, exc)
+            fh.write(_json_line(row))
+            fh.flush()
+            os.fsync(fh.fileno())
+            rows.append(row)
+            bar.advance(row)
+            fut.release()
+    return rows
+
+
+def throughput(runs: int = 4, workers: int = 2, engine: str = "graph") -> dict[str, Any]:
+    """Runs per minute per worker: a tiny campaign of ``short_oracle`` (start-up excluded from the rate)."""
+    with tempfile.TemporaryDirectory(prefix="avrd-throughput-") as tmp:
+        r = run_campaign(["phase3"], [0.0], ["pitch"], runs, tmp, workers=workers, time_limit_s=200.0,
+                         engine=engine, progress=False, scenario="short_oracle")
+        rows = read_results(pathlib.Path(tmp) / RESULTS)
+    minutes = r["runs_wall_s"] / 60.0
+    per_min = runs / minutes if minutes > 0 else None
+    walls = [x["wall_time_s"] for x in rows if x.get("wall_time_s") is not None]
+    return {"runs": runs, "workers": workers, "engine": engine, "scenario": "short_oracle",
+            "docked": r["docked"], "failed": r["status"]["failed"], "campaign_wall_s": r["wall_time_s"],
+            "runs_wall_s": r["runs_wall_s"], "runs_per_minute": per_min,
+            "runs_per_minute_per_worker": per_min / workers if per_min else None,
+            "mean_run_wall_s": float(np.mean(walls)) if walls else None}

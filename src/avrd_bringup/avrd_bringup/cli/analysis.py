@@ -1,0 +1,184 @@
+"""``./avrd measure-errors`` (Table IV-1), ``./avrd filter-check`` (filter consistency) and ``./avrd batch``.
+
+Each prints a human table and, with ``--json``, one JSON object on the last line. The numbers come from
+the pure cores (vision, filters) or from full graph runs (batch); none is copied from the paper except the
+columns labelled "paper".
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from .args import add_scenario_args, scenario_from_args
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("measure-errors", help="Table IV-1: image-interpretation errors at 10-286 m vs the paper")
+    p.add_argument("--camera", choices=["broadcast", "line128"], default="broadcast")
+    p.add_argument("--trials", type=int, default=200, help="random placements per range")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_measure_errors)
+    p = sub.add_parser("filter-check", help="NEES/NIS consistency of both filters over seeded runs")
+    p.add_argument("--runs", type=int, default=100, help="seeded runs (at least 50)")
+    p.add_argument("--cycles", type=int, default=120)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_filter_check)
+    p = sub.add_parser("batch", help="seeded runs one after another over rates x axes; success, median time, fuel")
+    add_scenario_args(p)
+    p.add_argument("--rates", default="0,500,1000", help="tumble rates, deg/h, comma-separated")
+    p.add_argument("--axes", default="pitch,yaw", help="tumble axes, comma-separated (yaw, pitch, roll)")
+    p.add_argument("--runs", type=int, default=10, help="runs per cell")
+    p.add_argument("--engine", choices=["graph", "pure"], default="graph",
+                   help="graph: the ROS graph in one process (recorded to a temporary bag); pure: the cores only")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_batch)
+
+
+def _json_safe(o: Any) -> Any:
+    if isinstance(o, dict):
+        return {k: _json_safe(v) for k, v in o.items() if not k.endswith("_per_cycle")}
+    if isinstance(o, (list, tuple)):
+        return [_json_safe(v) for v in o]
+    if isinstance(o, (np.floating, np.integer, np.bool_)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return o
+
+
+# --- Table IV-1 --------------------------------------------------------------------------------
+def cmd_measure_errors(args: argparse.Namespace) -> int:
+    from ..analysis.measurement_errors import measure_errors
+
+    if args.trials < 2:
+        print("avrd: bad input: --trials must be ≥ 2 (a standard deviation needs two samples)", file=sys.stderr)
+        return 2
+    t = time.perf_counter()
+    rows = measure_errors(camera=args.camera, trials=args.trials, seed=args.seed)
+    wall = time.perf_counter() - t
+    if args.json:
+        print(
+            json.dumps(
+                _json_safe(
+                    {"camera": args.camera, "trials": args.trials, "seed": args.seed, "wall_time_s": wall, "rows": rows}
+                )
+            )
+        )
+        return 0
+    print(
+        f"Table IV-1, measurement errors (1σ), camera {args.camera}, {args.trials} trials per range, seed {args.seed}"
+    )
+    print(
+        f"{'range m':>8s} | {'x ours':>8s} {'paper':>7s} {'ratio':>6s} | {'y/z ours':>8s} {'paper':>7s} {'ratio':>6s}"
+        f" | {'att° ours':>9s} {'paper':>6s} {'ratio':>6s} | valid"
+    )
+    for r in rows:
+
+        def ratio(a, b):
+            return a / b if b else math.nan
+
+        print(
+            f"{r['range_m']:8.0f} | {r['x_sigma_m']:8.4f} {r['paper_x_sigma_m']:7.3f} "
+            f"{ratio(r['x_sigma_m'], r['paper_x_sigma_m']):6.2f} | {r['yz_sigma_m']:8.4f} {r['paper_yz_sigma_m']:7.4f} "
+            f"{ratio(r['yz_sigma_m'], r['paper_yz_sigma_m']):6.2f} | {r['attitude_sigma_deg']:9.4f} "
+            f"{r['paper_attitude_sigma_deg']:6.3f} {ratio(r['attitude_sigma_deg'], r['paper_attitude_sigma_deg']):6.2f}"
+            f" | {r['valid_fraction']:.2f}"
+        )
+    print(f"({wall:.1f} s; ratio < 1: better than the paper)")
+    return 0
+
+
+# --- filter consistency --------------------------------------------------------------------------
+def cmd_filter_check(args: argparse.Namespace) -> int:
+    from ..analysis.filter_check import run_filter_check
+
+    if args.runs < 2 or args.cycles < 20:
+        print("avrd: bad input: --runs must be ≥ 2 and --cycles ≥ 20", file=sys.stderr)
+        return 2
+    t = time.perf_counter()
+    out = run_filter_check(runs=args.runs, seed=args.seed, cycles=args.cycles)
+    out = _json_safe(out)
+    out["wall_time_s"] = time.perf_counter() - t
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"Filter consistency over {args.runs} seeded runs × {args.cycles} cycles (seed {args.seed})")
+    for key in sorted(k for k in out if k.endswith("_in_band") and "_frac_cycles" not in k):
+        name = key[: -len("_in_band")]
+        lo, hi = out.get(f"{name}_band", (math.nan, math.nan))
+        print(
+            f"  {name:14s} mean {out.get(name, math.nan):7.3f}  95 % band [{lo:.3f}, {hi:.3f}]  "
+            f"{'in band' if out[key] else 'OUT OF BAND'}"
+        )
+    for key in sorted(k for k in out if k.endswith("_dr_ok")):
+        name = key[: -len("_dr_ok")]
+        lo, hi = out[f"{name}_dr_inside_3sigma_ci"]
+        print(
+            f"  {name} dead reckoning ({out[f'{name}_dr_steps']} steps): covariance grows monotonically: "
+            f"{out[f'{name}_dr_trace_monotonic']}; truth inside 3σ in {100 * out[f'{name}_dr_inside_3sigma']:.2f} % "
+            f"({out[f'{name}_dr_outside_steps']} outside, in {out[f'{name}_dr_runs_outside']} runs; 95 % CI over "
+            f"runs [{100 * lo:.2f}, {100 * hi:.2f}] %; ≥ 99 %: {out[f'{name}_dr_meets_99']})"
+        )
+    print(
+        f"  angular momentum: σ_L below 10 / 5 / 3 % of its prior by cycle {out.get('att_L_sigma_10pct_cycle')} / "
+        f"{out.get('att_L_sigma_5pct_cycle')} / {out.get('att_L_sigma_3pct_cycle')}; relative error below 50 / 30 % "
+        f"by cycle {out.get('att_L_rel_error_50pct_cycle')} / {out.get('att_L_rel_error_30pct_cycle')}"
+    )
+    print(
+        f"  time per cycle: position filter {1e3 * out['pos_time_per_cycle_s']:.3f} ms, "
+        f"attitude filter {1e3 * out['att_time_per_cycle_s']:.3f} ms   ({out['wall_time_s']:.1f} s)"
+    )
+    return 0
+
+
+# --- batch -------------------------------------------------------------------------------------
+def cmd_batch(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from ..analysis.batch import batch_seed, run_batch, summarise
+    from ..campaign.plan import AXES, CampaignInputError, parse_names, parse_rates
+
+    try:
+        rates = parse_rates(args.rates)
+        axes = parse_names(args.axes, AXES, "axes")
+        if args.runs < 1:
+            raise CampaignInputError("runs: must be >= 1")
+    except CampaignInputError as exc:
+        print(f"avrd: bad input: {exc}", file=sys.stderr)
+        return 2
+    base = args.seed if args.seed is not None else 0
+    profile = args.profile or "phase3"
+    def cell(axis: str, rate: float, k: int):
+        sets = [f"target.tumble_axis={axis}", f"target.tumble_rate_deg_h={rate}"]
+        return axis, rate, k, scenario_from_args(args, sets, seed=batch_seed(base, profile, axis, rate, k))
+
+    cells = [cell(axis, rate, k) for axis in axes for rate in rates for k in range(args.runs)]  # all validated first
+    with Progress(transient=True, console=Console(stderr=True)) as prog:
+        task = prog.add_task("batch", total=len(cells))
+
+        def show(rows: list[dict], total: int) -> None:
+            docked = sum(x["outcome"] == "docked" for x in rows)
+            prog.update(task, advance=1, description=f"{len(rows)}/{total} runs, {docked} docked")
+
+        rows = run_batch(cells, args.engine, show)
+    stats = summarise(rows)
+    if args.json:
+        print(json.dumps(_json_safe({"cells": stats, "runs": rows})))
+        return 0
+    print(f"{'profile':8s} {'axis':6s} {'rate':>6s} {'runs':>5s} {'success':>8s} {'crashed':>8s} {'med time s':>11s}"
+          f" {'med fuel kg':>12s}  outcomes")
+    for c in stats:
+        mt = "—" if c["time_median_s"] is None else f"{c['time_median_s']:.1f}"
+        mf = "—" if c["fuel_median_kg"] is None else f"{c['fuel_median_kg']:.2f}"
+        print(f"{c['profile']:8s} {c['axis']:6s} {c['rate_deg_h']:6.0f} {c['runs']:5d} {c['success_rate']:8.0%} "
+              f"{c['crashed']:8d} {mt:>11s} {mf:>12s}  {c['outcomes']}")
+    return 0

@@ -1,0 +1,30 @@
+"""``./avrd campaign`` and ``./avrd report``: the argument parsers (the work is in avrd_bringup.campaign/report)."""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+
+
+def add_parser(sub) -> None:
+    from ..campaign import add_arguments
+    from ..campaign import main as campaign_main
+
+    p = sub.add_parser("campaign", help="Monte Carlo campaign over profiles x rates x axes x seeds, on Dask")
+    add_arguments(p)
+    p.set_defaults(func=campaign_main)
+    p = sub.add_parser("report", help="markdown report with PNG figures from a campaign directory")
+    p.add_argument("dir", help="campaign output directory (holds results.jsonl)")
+    p.set_defaults(func=cmd_report)
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from ..report import build_report
+
+    try:
+        path = build_report(pathlib.Path(args.dir))
+    except ValueError as exc:
+        print(f"avrd: bad input: {exc}", file=sys.stderr)
+        return 2
+    print(path)
+    return 0

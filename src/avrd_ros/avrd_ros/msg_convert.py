@@ -1,0 +1,310 @@
+"""Conversions between the pure stage data (avrd_common.types) and avrd_msgs messages.
+
+This is the ROS shell's only knowledge of message layouts: nodes call ``to_msg``/``from_msg`` helpers and
+hand the plain dataclasses to their pure cores. Imports avrd_msgs, so only ROS code imports this module.
+What a round trip does to the data (times in whole nanoseconds) is :func:`avrd_common.wire.through_wire`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Quaternion, Vector3
+from std_msgs.msg import Header
+
+from avrd_common import types as ty
+from avrd_common.wire import stamp_ns, stamp_seconds
+from avrd_msgs import msg as am
+
+PRIMARY_FRAME = "primary"
+
+
+def stamp(t: float) -> Time:
+    """Sim time (s) → builtin_interfaces/Time, rounded to the nanosecond (avrd_common.wire.stamp_ns)."""
+    sec, nanosec = stamp_ns(t)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def seconds(s: Time) -> float:
+    return stamp_seconds(s.sec, s.nanosec)
+
+
+def header(t: float, frame: str = PRIMARY_FRAME) -> Header:
+    return Header(stamp=stamp(t), frame_id=frame)
+
+
+def vec3(v) -> Vector3:
+    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def arr3(v: Vector3) -> np.ndarray:
+    return np.array([v.x, v.y, v.z])
+
+
+def quat(q) -> Quaternion:
+    return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
+
+
+def arr4(q: Quaternion) -> np.ndarray:
+    return np.array([q.x, q.y, q.z, q.w])
+
+
+def _flat(a: np.ndarray, n: int) -> list[float]:
+    out = np.asarray(a, dtype=float).reshape(-1)
+    if out.size != n:
+        raise ValueError(f"expected {n} values, got {out.size}")
+    return out.tolist()
+
+
+# --- truth -------------------------------------------------------------------------------------
+def chase_to_msg(c: ty.ChaseTruth, cycle: int, fuel_used: float, angular_momentum=None) -> am.ChaseState:
+    return am.ChaseState(
+        header=header(c.t),
+        cycle=cycle,
+        position=vec3(c.position),
+        velocity=vec3(c.velocity),
+        angular_momentum=vec3(angular_momentum if angular_momentum is not None else (0.0, 0.0, 0.0)),
+        attitude=quat(c.attitude),
+        angular_rate=vec3(c.rate_body),
+        mass=float(c.mass),
+        fuel_used=float(fuel_used),
+    )
+
+
+def chase_from_msg(m: am.ChaseState) -> ty.ChaseTruth:
+    return ty.ChaseTruth(
+        seconds(m.header.stamp), arr3(m.position), arr3(m.velocity), arr4(m.attitude), arr3(m.angular_rate), m.mass
+    )
+
+
+def target_to_msg(tg: ty.TargetTruth, cycle: int) -> am.TargetState:
+    return am.TargetState(
+        header=header(tg.t),
+        cycle=cycle,
+        attitude=quat(tg.attitude),
+        angular_momentum=vec3(tg.angular_momentum),
+        angular_rate=vec3(tg.rate_body),
+    )
+
+
+def target_from_msg(m: am.TargetState) -> ty.TargetTruth:
+    return ty.TargetTruth(seconds(m.header.stamp), arr4(m.attitude), arr3(m.angular_momentum), arr3(m.angular_rate))
+
+
+def imu_to_msg(s: ty.ImuSample) -> am.ImuSample:
+    return am.ImuSample(stamp=stamp(s.t), attitude=quat(s.attitude), angular_rate=vec3(s.rate_body))
+
+
+def imu_from_msg(m: am.ImuSample) -> ty.ImuSample:
+    return ty.ImuSample(seconds(m.stamp), arr4(m.attitude), arr3(m.angular_rate))
+
+
+def cycle_to_msg(ci: ty.CycleInput, fuel_used: float = 0.0) -> am.CycleTruth:
+    flashes = [
+        am.FlashTruth(
+            index=f.index,
+            lamp=f.lamp,
+            chase=chase_to_msg(f.chase, ci.cycle, fuel_used),
+            target=target_to_msg(f.target, ci.cycle),
+        )
+        for f in ci.flashes
+    ]
+    return am.CycleTruth(header=header(ci.t0), cycle=ci.cycle, flashes=flashes, imu=imu_to_msg(ci.imu), lens=ci.lens)
+
+
+def cycle_from_msg(m: am.CycleTruth) -> ty.CycleInput:
+    flashes = [ty.FlashTruth(f.index, f.lamp, chase_from_msg(f.chase), target_from_msg(f.target)) for f in m.flashes]
+    return ty.CycleInput(m.cycle, seconds(m.header.stamp), flashes, imu_from_msg(m.imu), m.lens)  # type: ignore[arg-type]
+
+
+# --- vision ------------------------------------------------------------------------------------
+def centroids_to_msg(meas: ty.NavMeasurement, flash_times: list[float]) -> am.LampCentroids:
+    flashes = []
+    for i, c in enumerate(meas.centroids[:4]):
+        flashes.append(
+            am.LampCentroid(
+                stamp=stamp(flash_times[i] if i < len(flash_times) else meas.t),
+                lamp=c.lamp,
+                valid=bool(c.valid),
+                u=float(c.u),
+                v=float(c.v),
+                col=float(c.col),
+                row=float(c.row),
+                intensity=float(c.intensity),
+                reason=c.reason,
+            )
+        )
+    while len(flashes) < 4:
+        flashes.append(
+            am.LampCentroid(valid=False, u=math.nan, v=math.nan, col=math.nan, row=math.nan, reason="not imaged")
+        )
+    return am.LampCentroids(header=header(meas.t, "camera"), cycle=meas.cycle, lens=meas.lens, flashes=flashes)
+
+
+def measurement_to_msg(meas: ty.NavMeasurement) -> am.NavMeasurement:
+    imu = meas.imu or ty.ImuSample(meas.t, np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3))
+    return am.NavMeasurement(
+        header=header(meas.t),
+        cycle=meas.cycle,
+        valid=bool(meas.valid),
+        reason=meas.reason,
+        chase_position=vec3(meas.chase_position),
+        position_covariance=_flat(meas.position_cov, 9),
+        target_attitude=quat(meas.target_attitude),
+        attitude_covariance=_flat(meas.attitude_cov, 16),
+        imu=imu_to_msg(imu),
+        lens=meas.lens,
+    )
+
+
+def measurement_from_msg(m: am.NavMeasurement) -> ty.NavMeasurement:
+    return ty.NavMeasurement(
+        cycle=m.cycle,
+        t=seconds(m.header.stamp),
+        valid=m.valid,
+        reason=m.reason,
+        chase_position=arr3(m.chase_position),
+        position_cov=np.array(m.position_covariance).reshape(3, 3),
+        target_attitude=arr4(m.target_attitude),
+        attitude_cov=np.array(m.attitude_covariance).reshape(4, 4),
+        imu=imu_from_msg(m.imu),
+        lens=m.lens,  # type: ignore[arg-type]
+    )
+
+
+# --- estimates ---------------------------------------------------------------------------------
+# PositionEstimate (6 states) and AttitudeEstimate (7) share one layout: state, covariance, update bookkeeping.
+def _estimate_to_msg(cls, e, n: int):
+    return cls(
+        header=header(e.t),
+        cycle=e.cycle,
+        state=_flat(e.state, n),
+        covariance=_flat(e.cov, n * n),
+        measurement_used=bool(e.measurement_used),
+        rejected_total=int(e.rejected_total),
+        nis=float(e.nis),
+        valid=bool(e.valid),
+        reason=e.reason,
+    )
+
+
+def _estimate_from_msg(cls, m, n: int):
+    return cls(
+        m.cycle,
+        seconds(m.header.stamp),
+        np.array(m.state),
+        np.array(m.covariance).reshape(n, n),
+        m.measurement_used,
+        m.rejected_total,
+        m.nis,
+        m.valid,
+        m.reason,
+    )
+
+
+def position_to_msg(e: ty.PositionEstimate) -> am.PositionEstimate:
+    return _estimate_to_msg(am.PositionEstimate, e, 6)
+
+
+def position_from_msg(m: am.PositionEstimate) -> ty.PositionEstimate:
+    return _estimate_from_msg(ty.PositionEstimate, m, 6)
+
+
+def attitude_to_msg(e: ty.AttitudeEstimate) -> am.AttitudeEstimate:
+    return _estimate_to_msg(am.AttitudeEstimate, e, 7)
+
+
+def attitude_from_msg(m: am.AttitudeEstimate) -> ty.AttitudeEstimate:
+    return _estimate_from_msg(ty.AttitudeEstimate, m, 7)
+
+
+# --- guidance ----------------------------------------------------------------------------------
+def command_to_msg(c: ty.ThrusterCommand) -> am.ThrusterCommand:
+    d = np.asarray(c.durations, dtype=float).reshape(14)
+    return am.ThrusterCommand(
+        header=header(c.t, "chase"),
+        cycle=c.cycle,
+        on=[bool(x > 0.0) for x in d],
+        durations=d.tolist(),
+        lens=c.lens,
+        mode=c.mode,
+        hold_reason=c.hold_reason,
+    )
+
+
+def command_from_msg(m: am.ThrusterCommand) -> ty.ThrusterCommand:
+    return ty.ThrusterCommand(
+        m.cycle,
+        seconds(m.header.stamp),
+        np.array(m.durations),
+        m.lens,  # type: ignore[arg-type]
+        m.mode,
+        m.hold_reason,
+    )
+
+
+def guidance_status_to_msg(status: ty.GuidanceStatus) -> am.GuidanceStatus:
+    """The message's named fields, and every other field of the status as JSON in ``detail``."""
+    import dataclasses
+    import json
+
+    named = {"cycle", "t", "mode", "goal", "range_m", "rpy_errors", "sigma_margin_m", "misalign_allowance_m",
+             "anticipation_s", "hold_reason"}
+    extra = {f.name: getattr(status, f.name) for f in dataclasses.fields(status) if f.name not in named}
+    roll, pitch, yaw = (float(x) for x in np.asarray(status.rpy_errors, dtype=float).reshape(3))
+    return am.GuidanceStatus(
+        header=header(status.t),
+        cycle=status.cycle,
+        mode=status.mode,
+        goal=vec3(status.goal),
+        range_estimate=float(status.range_m),
+        attitude_error=[yaw, pitch, roll],
+        safety_margin=float(status.sigma_margin_m),
+        misalignment_allowance=float(status.misalign_allowance_m),
+        anticipation_time=float(status.anticipation_s),
+        hold_reason=status.hold_reason,
+        detail=json.dumps(extra, default=_json_default),
+    )
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    return str(o)
+
+
+# --- run status ---------------------------------------------------------------------------------------
+def run_status_to_msg(t: float, cycle: int, state: str, outcome: str, fuel_used: float, end: ty.EndState | None,
+                      chase: ty.ChaseTruth, target: ty.TargetTruth, geometry, detail: str = "") -> am.RunStatus:
+    """RunStatus: the run's state, the docking metrics once it ended, the fixture-tip range now."""
+    from avrd_common.rigid_body import tip_distance
+
+    rng = tip_distance(chase.position, chase.attitude, target.attitude, geometry.chase_docking_tip,
+                       geometry.target_docking_tip)
+    return am.RunStatus(
+        header=header(t), cycle=cycle, state=state, outcome=outcome, sim_time=float(t), fuel_used=float(fuel_used),
+        misalignment_deg=float(end.misalignment_deg) if end else math.nan,
+        closing_speed=float(end.closing_speed_mps) if end else math.nan,
+        lateral_miss=float(end.lateral_miss_m) if end else math.nan,
+        range=float(rng), detail=detail,
+    )
+
+
+def run_status_fields(msg) -> dict:
+    """The RunResult fields a final RunStatus carries (any object with RunStatus's attributes: a message or a
+    decoded bag record)."""
+    from avrd_common.outcomes import Outcome
+
+    def num(x: float) -> float | None:
+        x = float(x)
+        return x if math.isfinite(x) else None
+
+    return {"state": str(msg.state), "outcome": Outcome.parse(msg.outcome) or Outcome.ABORTED,
+            "sim_time_s": num(msg.sim_time), "fuel_used_kg": num(msg.fuel_used),
+            "misalignment_deg": num(msg.misalignment_deg), "closing_speed_mps": num(msg.closing_speed),
+            "lateral_miss_m": num(msg.lateral_miss), "final_range_m": num(msg.range), "cycles": int(msg.cycle),
+            "detail": str(msg.detail)}

@@ -1,0 +1,48 @@
+"""The truth stage (DOCK's truth side, 400): one ``step`` closes decision cycle k and opens cycle k+1.
+
+It wraps the :class:`~avrd_sim.core.truth.TruthModel` (flashes, thrust, propagation, DOKCHK) and the
+report's "target lost from the field of view for too long to recover" (:class:`LostTargetMonitor`, fed with
+each cycle's measurement validity: the truth cannot see the camera). Order within ``step``, as the lockstep
+graph runs it: the measurement of cycle k may end the run (target lost) before command k is applied; else
+command k acts for the rest of the cycle, then the next cycle's four flashes are taken.
+"""
+from __future__ import annotations
+
+from avrd_common.outcomes import Outcome
+from avrd_common.types import SimInput, SimOutput
+
+from .lost_target import LostTargetMonitor
+from .truth import TruthModel
+
+
+class SimStage:
+    def __init__(self, truth: TruthModel, lost_target_after_s: float) -> None:
+        self.truth = truth
+        self._lost_after = float(lost_target_after_s)
+        self.reset()
+
+    def reset(self) -> None:
+        self.truth.reset()
+        self.lost = LostTargetMonitor(self._lost_after)
+        self._opened = False
+
+    @property
+    def cycle(self) -> int:
+        return self.truth.cycle
+
+    def step(self, inputs: SimInput) -> SimOutput:
+        """Close the open cycle with ``inputs`` (none for the first call) and open the next one."""
+        truth = self.truth
+        if self._opened:
+            meas = inputs.measurement
+            if meas is not None and self.lost.update(meas.t, meas.valid):
+                truth.stop(Outcome.TARGET_LOST)
+                return SimOutput(None, truth.outcome, truth.fuel_used)
+            if inputs.command is None:
+                raise ValueError(f"cycle {truth.cycle}: the truth stage needs guidance's command to go on")
+            truth.end_cycle(inputs.command)
+            if truth.outcome is not None:
+                return SimOutput(None, truth.outcome, truth.fuel_used)
+        self._opened = True
+        ci = truth.begin_cycle()
+        return SimOutput(ci, truth.outcome, truth.fuel_used)

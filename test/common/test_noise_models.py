@@ -1,0 +1,42 @@
+"""Eq [19]-[20] and [30]-[33] against hand-computed numbers at the Table IV-1 ranges."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from avrd_common.noise_models import attitude_cov, attitude_variance, position_cov, position_variances
+from avrd_common.quaternion import dcm, from_ypr_deg
+
+# (range, V1, V2 with c = 0.016, v) worked by hand: V1 = 8e-7 (r-5)^4 + .005, V2 = 7.36e-7 r^3 + .016,
+# v = 1.129e-9 r^3 + 1e-4
+HAND = [
+    (10, 8e-7 * 625 + 0.005, 7.36e-7 * 1000 + 0.016, 1.129e-6 + 1e-4),
+    (25, 8e-7 * 160000 + 0.005, 7.36e-7 * 15625 + 0.016, 1.129e-9 * 15625 + 1e-4),
+    (50, 8e-7 * 4100625 + 0.005, 7.36e-7 * 125000 + 0.016, 1.129e-9 * 125000 + 1e-4),
+    (100, 8e-7 * 81450625 + 0.005, 0.736 + 0.016, 1.129e-3 + 1e-4),
+    (286, 4987.8716168 + 0.005, 17.21773082 + 0.016, 0.02641144 + 1e-4),
+]
+
+
+@pytest.mark.parametrize("r, v1, v2, v", HAND)
+def test_variances(r, v1, v2, v):
+    got1, got2 = position_variances(r)
+    assert got1 == pytest.approx(v1, rel=1e-6)
+    assert got2 == pytest.approx(v2, rel=1e-6)
+    assert attitude_variance(r) == pytest.approx(v, rel=1e-5)
+    np.testing.assert_allclose(np.diag(attitude_cov(r)), [v, v, v, v / 100], rtol=1e-5)
+
+
+def test_yz_constant_configurable():
+    assert position_variances(10, 0.0016)[1] == pytest.approx(7.36e-4 + 0.0016)
+
+
+def test_position_cov_rotated_into_primary():
+    q_c = from_ypr_deg(30.0, 20.0, 10.0)
+    r = position_cov(100.0, q_c)
+    v1, v2 = position_variances(100.0)
+    x_body_in_primary = dcm(q_c)[0]  # first row of A_c = chase x in primary
+    assert x_body_in_primary @ r @ x_body_in_primary == pytest.approx(v1)
+    np.testing.assert_allclose(np.linalg.eigvalsh(r), sorted([v1, v2, v2]))
+    np.testing.assert_allclose(r, r.T)
+    assert not np.allclose(r, np.diag(np.diag(r)))  # correlated in the primary frame
