@@ -1,13 +1,13 @@
-"""Suite-wide: the folders whose tests need the built ROS workspace are skipped, with the reason, without it.
+"""Suite-wide: tests marked ``ros`` need the built ROS workspace (rclpy, avrd_msgs) and are skipped without it.
 
 ``./avrd test`` builds and sources the workspace, so there everything runs; a plain
-``.venv/bin/python -m pytest test/sim`` still runs the pure-core tests.
+``.venv/bin/python -m pytest test -m "not ros"`` runs everything else (the pure cores, the no-ROS pipeline, the
+pure campaign and the report) without ROS. Markers: ``ros`` (needs the workspace), ``slow`` (more than a few
+seconds): ``./avrd test -m "not slow"`` for a quick pass.
 """
 from __future__ import annotations
 
 import pytest
-
-NEEDS_WORKSPACE = ("test/ros", "test/campaign")
 
 try:
     import rclpy  # noqa: F401
@@ -24,5 +24,5 @@ def pytest_collection_modifyitems(config, items):
         return
     skip = pytest.mark.skip(reason="needs the built ROS workspace: run through ./avrd test")
     for item in items:
-        if any(part in str(item.fspath) for part in NEEDS_WORKSPACE):
+        if item.get_closest_marker("ros") is not None:
             item.add_marker(skip)

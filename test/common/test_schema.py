@@ -1,7 +1,9 @@
 """The schema refuses bad input with the field's dotted name."""
 import pytest
 
+from avrd_common import constants as c
 from avrd_common.schema import ConfigError, build, set_dotted
+from avrd_common.vehicle import VehicleModel
 from avrd_sim.config import ChaseConfig, TargetConfig
 
 
@@ -32,10 +34,13 @@ def test_refusals_name_the_field(data, field):
 
 
 def test_optional_and_set_dotted():
-    from avrd_common.vehicle import VehicleModel
-
     assert build(VehicleModel, {"side_thrust_n": None}).side_thrust_n is None
     assert build(VehicleModel, {"side_thrust_n": 45}).side_thrust_n == 45.0
+    # the truth's side thrust is a plain float now (the phase2 profile sets 45): None is refused by name
+    assert build(ChaseConfig, {}).side_thrust_n == c.SIDE_THRUST_PHASE3
+    with pytest.raises(ConfigError) as err:
+        build(ChaseConfig, {"side_thrust_n": None}, "chase")
+    assert err.value.field == "chase.side_thrust_n"
     d: dict = {}
     set_dotted(d, "chase.fuel_kg", 10)
     assert d == {"chase": {"fuel_kg": 10}}

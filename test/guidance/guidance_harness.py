@@ -5,9 +5,14 @@ from then until the next command (DOCK steps 16–17); thrusters fire from the c
 durations. The target is torque-free about a principal axis (constant body rate). Integration is
 semi-implicit Euler in ~0.1 s sub-steps (one boundary at the 4th flash), with each thruster's
 impulse over a sub-step exact.
+
+The guidance stages take one ``GuidanceInput`` per cycle: :class:`TruthFed` hands a guidance (the oracle) the
+truth as a cycle's 4th flash, :class:`PerfectEstimates` hands a PaperGuidance the truth dressed as filter
+outputs. :func:`guidance_config` resolves the vehicle model guidance assumes (the scenario layer's job).
 """
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -16,12 +21,53 @@ import numpy as np
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
 from avrd_common.geometry import Geometry, ThrusterLayout
-from avrd_common.types import ChaseTruth, TargetTruth, ThrusterCommand
+from avrd_common.types import (
+    AttitudeEstimate,
+    ChaseTruth,
+    CycleInput,
+    FlashTruth,
+    GuidanceInput,
+    GuidanceStatus,
+    ImuSample,
+    NavMeasurement,
+    PositionEstimate,
+    TargetTruth,
+    ThrusterCommand,
+)
+from avrd_common.vehicle import VehicleModel
+from avrd_guidance.config import GuidanceConfig
 from avrd_guidance.core.conlaw import chase_inertia_diag
 from avrd_guidance.core.modgol import cylinder_distance
 
 StepFn = Callable[[int, float, ChaseTruth, TargetTruth], ThrusterCommand]
 CHASE_BOUND = float(np.sqrt(3.0))  # bounding sphere of the 2 m cube
+
+
+def guidance_config(config: GuidanceConfig | None = None, side_thrust: float = c.SIDE_THRUST_PHASE3,
+                    mass: float = c.EMPTY_MASS + c.INITIAL_FUEL) -> GuidanceConfig:
+    """``config`` (default GuidanceConfig()) with the vehicle model resolved as the scenario layer would."""
+    return dataclasses.replace(config or GuidanceConfig(),
+                               vehicle=VehicleModel(mass, side_thrust, c.AXIAL_THRUST))
+
+
+def cycle_input(cycle: int, t_cmd: float, chase: ChaseTruth, target: TargetTruth) -> CycleInput:
+    """A cycle whose command time is ``t_cmd`` and whose 4th-flash truth is (``chase``, ``target``)."""
+    flashes = [FlashTruth(k, lamp, chase, target) for k, lamp in enumerate(c.FLASH_SEQUENCE)]
+    imu = ImuSample(chase.t, chase.attitude.copy(), chase.rate_body.copy())
+    return CycleInput(cycle=cycle, t0=t_cmd - c.COMMAND_OFFSET, flashes=flashes, imu=imu, lens="long")
+
+
+class TruthFed:
+    """A truth-fed guidance (the oracle) as a harness step: the truth handed over as the cycle's 4th flash."""
+
+    def __init__(self, guidance) -> None:
+        self.guidance = guidance
+        self.statuses: list[GuidanceStatus] = []
+
+    def step(self, cycle: int, t_cmd: float, chase: ChaseTruth, target: TargetTruth) -> ThrusterCommand:
+        out = self.guidance.step(GuidanceInput(truth=cycle_input(cycle, t_cmd, chase, target)))
+        self.statuses.append(out.status)
+        return out.command
 
 
 @dataclass
@@ -129,27 +175,29 @@ def run(
 
 
 class PerfectEstimates:
-    """Feeds a PaperGuidance with the truth at each 4th flash dressed as filter outputs (tiny covariances)."""
+    """Feeds a PaperGuidance with the truth at each 4th flash dressed as filter outputs (tiny covariances).
+
+    The measurement epoch is put 0.1 s after the cycle's first flash, so guidance's command time is ``t_cmd``.
+    """
 
     def __init__(self, guidance, pos_sigma: float = 0.02, drop_attitude: bool = False) -> None:
         self.guidance = guidance
         self.pos_sigma = pos_sigma
         self.drop_attitude = drop_attitude
         self.epoch: tuple[ChaseTruth, TargetTruth] | None = None
-        self.statuses: list[dict] = []
+        self.statuses: list[GuidanceStatus] = []
 
     def on_epoch(self, chase: ChaseTruth, target: TargetTruth) -> None:
         self.epoch = (chase, target)
 
     def step(self, cycle: int, t_cmd: float, chase: ChaseTruth, target: TargetTruth) -> ThrusterCommand:
-        from avrd_common.types import AttitudeEstimate, ImuSample, NavMeasurement, PositionEstimate
-
         ch, tg = self.epoch if self.epoch is not None else (chase, target)
         cov = np.diag([self.pos_sigma**2] * 3 + [1e-6] * 3)
         pos = PositionEstimate(cycle, ch.t, np.concatenate([ch.position, ch.velocity]), cov)
         att = AttitudeEstimate(cycle, tg.t, np.concatenate([tg.attitude, tg.angular_momentum]), np.eye(7) * 1e-6)
         imu = ImuSample(ch.t, ch.attitude, ch.rate_body)
-        meas = NavMeasurement(cycle, ch.t, True, target_attitude=tg.attitude.copy(), imu=imu)
-        cmd, status = self.guidance.step(cycle, t_cmd, pos, None if self.drop_attitude else att, meas)
-        self.statuses.append(status)
-        return cmd
+        t_meas = t_cmd - c.COMMAND_OFFSET + c.MEASUREMENT_OFFSET
+        meas = NavMeasurement(cycle, t_meas, True, target_attitude=tg.attitude.copy(), imu=imu)
+        out = self.guidance.step(GuidanceInput(meas, pos, None if self.drop_attitude else att))
+        self.statuses.append(out.status)
+        return out.command

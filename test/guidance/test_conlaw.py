@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from avrd_common import constants as c
-from avrd_common.schema import ConfigError, build
+from avrd_common.schema import ConfigError, build, field_docs
 from avrd_guidance.config import GuidanceConfig
 from avrd_guidance.core.conlaw import (
     aid_loss_backaway,
@@ -85,7 +85,7 @@ def test_config_schema_refuses_bad_values():
         build(GuidanceConfig, {"misalign_start_deg": 50.0, "misalign_full_deg": 40.0})
     with pytest.raises(ConfigError, match="unknown"):
         build(GuidanceConfig, {"nope": 1})
-    assert all(f.metadata.get("doc") for f in dataclasses.fields(GuidanceConfig))
+    assert all(doc for _, doc, _ in field_docs(GuidanceConfig))  # every leaf, the vehicle model's included
 
 
 def test_aid_loss_backaway_threshold_range_and_disable():

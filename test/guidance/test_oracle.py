@@ -1,13 +1,14 @@
 """Oracle guidance closes the loop: docks from 50 m and 300 m, static and tumbling, without touching the body."""
+import dataclasses
+
 import numpy as np
 import pytest
-from guidance_harness import pointing_attitude, run
+from guidance_harness import TruthFed, cycle_input, guidance_config, pointing_attitude, run
 
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
 from avrd_common.geometry import Geometry, thruster_layout
-from avrd_common.types import ChaseTruth, TargetTruth
-from avrd_guidance.config import GuidanceConfig
+from avrd_common.types import ChaseTruth, GuidanceInput, TargetTruth
 from avrd_guidance.core.oracle import OracleGuidance
 
 LAYOUT, GEOM = thruster_layout(), Geometry()
@@ -15,7 +16,12 @@ FACING = qt.from_ypr_deg(180.0, 0.0, 0.0)  # docking face (+x target) toward a c
 
 
 def _oracle() -> OracleGuidance:
-    return OracleGuidance(GuidanceConfig(), LAYOUT, GEOM)
+    return OracleGuidance(guidance_config(), GEOM)
+
+
+def _step(cycle, t_cmd, chase, target):
+    """One oracle command for the truth (chase, target) as the 4th flash of a cycle commanding at t_cmd."""
+    return _oracle().step(GuidanceInput(truth=cycle_input(cycle, t_cmd, chase, target))).command
 
 
 def _check_docked(res, t_limit):
@@ -33,20 +39,20 @@ def _check_docked(res, t_limit):
      ((-300.0, 0.0, 0.0), 0.0, 280.0), ((-300.0, 0.0, 0.0), 1000.0, 280.0), ((-300.0, 0.0, 0.0), 100.0, 300.0)],
 )
 def test_docks_with_static_and_pitch_tumbling_target(start, rate_deg_h, t_limit):
-    res = run(_oracle().step, LAYOUT, GEOM, np.array(start), FACING, (0.0, rate_deg_h, 0.0), t_max=t_limit)
+    res = run(TruthFed(_oracle()).step, LAYOUT, GEOM, np.array(start), FACING, (0.0, rate_deg_h, 0.0), t_max=t_limit)
     _check_docked(res, t_limit)
     assert res.fuel < 20.0
 
 
 def test_goes_around_when_starting_behind_the_target():
     """Docking face pointing away: MODGOL's circular detour, then the axial approach, and no collision."""
-    res = run(_oracle().step, LAYOUT, GEOM, np.array([-50.0, 0.0, 0.0]), qt.IDENTITY, t_max=280.0)
+    res = run(TruthFed(_oracle()).step, LAYOUT, GEOM, np.array([-50.0, 0.0, 0.0]), qt.IDENTITY, t_max=280.0)
     _check_docked(res, 280.0)
     assert "detour" in res.modes
 
 
 def test_off_axis_start_with_fast_tumble():
-    res = run(_oracle().step, LAYOUT, GEOM, np.array([-50.0, 20.0, 0.0]), qt.from_ypr_deg(150.0, 0.0, 0.0),
+    res = run(TruthFed(_oracle()).step, LAYOUT, GEOM, np.array([-50.0, 20.0, 0.0]), qt.from_ypr_deg(150.0, 0.0, 0.0),
               (0.0, 1000.0, 0.0), t_max=280.0)
     _check_docked(res, 280.0)
 
@@ -60,29 +66,31 @@ def _truth(pos, vel=(0.0, 0.0, 0.0), q_t=FACING, w_t=(0.0, 0.0, 0.0)):
 
 
 def test_on_axis_at_rest_fires_forward_only_and_picks_the_lens():
-    far = _oracle().step(0, 0.7, *_truth([-30.0, 0.0, 0.0]))
+    far = _step(0, 0.7, *_truth([-30.0, 0.0, 0.0]))
     assert far.lens == "long" and far.hold_reason == ""
     assert far.durations[0] > 0.0 and np.count_nonzero(far.durations) == 1  # thruster 1: +x body
     assert far.durations.max() <= c.CYCLE_DT
-    near = _oracle().step(0, 0.7, *_truth([-12.0, 0.0, 0.0]))
+    near = _step(0, 0.7, *_truth([-12.0, 0.0, 0.0]))
     assert near.lens == "short"
 
 
 def test_closing_too_fast_brakes_with_the_aft_facing_thruster():
-    cmd = _oracle().step(0, 0.7, *_truth([-10.0, 0.0, 0.0], vel=(1.0, 0.0, 0.0)))
+    cmd = _step(0, 0.7, *_truth([-10.0, 0.0, 0.0], vel=(1.0, 0.0, 0.0)))
     assert cmd.durations[13] > 0.0 and cmd.durations[0] == 0.0  # thruster 14: −x body
 
 
 def test_non_finite_truth_holds():
     chase, target = _truth([-30.0, 0.0, 0.0])
     chase.position = np.array([np.nan, 0.0, 0.0])
-    cmd = _oracle().step(3, 1.0, chase, target)
+    out = _oracle().step(GuidanceInput(truth=cycle_input(3, 1.0, chase, target)))
+    cmd = out.command
     assert cmd.hold_reason and not cmd.durations.any() and cmd.cycle == 3
+    assert out.status.mode == "hold" and out.status.hold_reason == cmd.hold_reason and out.status.cycle == 3
 
 
 def test_docks_when_fed_the_4th_flash_truth_like_the_node():
     """The node hands over the truth at the measurement epoch, 0.6333 s before the command time."""
-    oracle, epoch = _oracle(), {}
+    oracle, epoch = TruthFed(_oracle()), {}
 
     def step(cycle, t_cmd, chase, target):
         ch, tg = epoch.get("truth", (chase, target))
@@ -92,3 +100,29 @@ def test_docks_when_fed_the_4th_flash_truth_like_the_node():
     res = run(step, LAYOUT, GEOM, np.array([-50.0, 10.0, 0.0]), FACING, (0.0, 1000.0, 0.0), t_max=200.0,
               on_epoch=lambda ch, tg: epoch.__setitem__("truth", (ch, tg)))
     _check_docked(res, 200.0)
+
+
+def test_cycle_time_and_truth_come_from_the_cycle_input():
+    """The oracle commands at t0 + COMMAND_OFFSET, for the cycle's number, from its 4th flash's truth."""
+    chase, target = _truth([-30.0, 0.0, 0.0])
+    ci = cycle_input(5, 0.0, chase, target)
+    ci.t0 = 5 * c.CYCLE_DT
+    bad = dataclasses.replace(chase, position=np.array([np.nan, 0.0, 0.0]))
+    ci.flashes[0] = dataclasses.replace(ci.flashes[0], chase=bad)  # earlier flashes are not read
+    out = _oracle().step(GuidanceInput(truth=ci))
+    assert out.command.cycle == out.status.cycle == 5 and out.command.hold_reason == ""
+    assert out.command.t == out.status.t == pytest.approx(5 * c.CYCLE_DT + c.COMMAND_OFFSET, abs=1e-12)
+    assert out.status.profile == "oracle" and out.status.mass_kg == chase.mass
+    assert out.status.range_m == pytest.approx(30.0)  # at rest: the 4th flash's position, carried to t_cmd
+    with pytest.raises(ValueError):
+        _oracle().step(GuidanceInput())  # no truth
+
+
+def test_reset_forgets_the_previous_command():
+    chase, target = _truth([-30.0, 0.0, 0.0])
+    o = _oracle()
+    fresh = o.step(GuidanceInput(truth=cycle_input(0, 0.7, chase, target))).command
+    o.step(GuidanceInput(truth=cycle_input(1, 0.7 + c.CYCLE_DT, chase, target)))  # its pulse is "unseen" next
+    o.reset()
+    again = o.step(GuidanceInput(truth=cycle_input(0, 0.7, chase, target))).command
+    assert np.array_equal(fresh.durations, again.durations)

@@ -6,7 +6,8 @@ import pytest
 
 from avrd_common.geometry import thruster_layout
 from avrd_guidance.core.allocate import impulse_durations
-from avrd_guidance.core.select import FORCE_CASES, force_case_index, net_force_torque, select_thrusters, table2
+from avrd_guidance.core.channels import net_force_torque
+from avrd_guidance.core.table2_reference import FORCE_CASES, force_case_index, select_thrusters, table2
 
 LAYOUT = thruster_layout()
 TOL = 1e-9

@@ -20,8 +20,8 @@ def test_paper_guidance_docks_with_a_still_target_from_50_m(tmp_path):
                                    "chase.initial_position_sigma_m=[2, 2, 2]", "run.time_limit_s=300"], seed=5)
     assert sc.guidance_mode == "paper"
     result = runner.run(sc, mode="single", bag_dir=tmp_path / "bag")
-    assert result["outcome"] == "docked", result
-    assert result["closing_speed_mps"] < 0.3 and result["lateral_miss_m"] < 0.4
+    assert result.outcome == "docked", result
+    assert result.closing_speed_mps < 0.3 and result.lateral_miss_m < 0.4
     bag = read_bag(tmp_path / "bag", topics={tp.POSITION_ESTIMATE, tp.ATTITUDE_ESTIMATE, tp.MEASUREMENT})
     used = [m.measurement_used for _, m in bag[tp.POSITION_ESTIMATE]]
     assert sum(used) > 0.8 * len(used), "the position filter took most measurements"
@@ -35,7 +35,7 @@ def test_guidance_answers_every_cycle_when_no_measurement_is_valid(tmp_path):
     sc = scenario.load("nominal", ["target.initial_ypr_deg=[0, 0, 0]", "target.tumble_rate_deg_h=0",
                                    "run.time_limit_s=40"], seed=2)
     result = runner.run(sc, mode="single", bag_dir=tmp_path / "bag")
-    assert result["outcome"] == "time_limit", result
+    assert result.outcome == "time_limit", result
     bag = read_bag(tmp_path / "bag")
     meas = [m for _, m in bag[tp.MEASUREMENT]]
     cmds = [m for _, m in bag[tp.THRUSTER_COMMAND]]
@@ -53,7 +53,7 @@ def test_a_target_out_of_sight_for_too_long_ends_the_run_as_target_lost(tmp_path
     sc = scenario.load("nominal", ["target.initial_ypr_deg=[0, 0, 0]", "target.tumble_rate_deg_h=0",
                                    "run.time_limit_s=100", "run.lost_target_after_s=20"], seed=2)
     result = runner.run(sc, mode="single", bag_dir=tmp_path / "bag")
-    assert result["outcome"] == "target_lost", result
-    assert 20 < result["sim_time_s"] < 24
+    assert result.outcome == "target_lost", result
+    assert 20 < result.sim_time_s < 24
     pure = pipeline.run_pure(sc)
-    assert pure["outcome"] == "target_lost" and pure["sim_time_s"] == pytest.approx(result["sim_time_s"])
+    assert pure.outcome == "target_lost" and pure.sim_time_s == pytest.approx(result.sim_time_s)

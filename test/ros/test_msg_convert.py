@@ -19,13 +19,71 @@ def test_estimates_round_trip():
     assert np.array_equal(a2.cov, a.cov) and np.isnan(a2.nis) and a2.reason == "x" and not a2.valid
 
 
+def _same(a, b) -> bool:
+    """Field-by-field equality of two stage dataclasses, bit for bit (NaN equal to NaN)."""
+    import dataclasses
+
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if dataclasses.is_dataclass(x):
+            if not _same(x, y):
+                return False
+        elif isinstance(x, list):
+            if len(x) != len(y) or not all(_same(u, v) if dataclasses.is_dataclass(u) else u == v
+                                           for u, v in zip(x, y, strict=True)):
+                return False
+        elif isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+            if not np.array_equal(np.asarray(x), np.asarray(y), equal_nan=True):
+                return False
+        elif isinstance(x, float) and np.isnan(x):
+            if not (isinstance(y, float) and np.isnan(y)):
+                return False
+        elif x != y or type(x) is not type(y):
+            return False
+    return True
+
+
+def test_the_pure_wire_is_exactly_what_a_message_round_trip_delivers():
+    """avrd_common.wire.through_wire(x) == from_msg(to_msg(x)) for every type that crosses a lockstep topic, with
+    the times a run produces (odd multiples of 1/30 s, large and small): the pure pipeline's bit-identity rests
+    on it."""
+    from avrd_bringup import scenario
+    from avrd_bringup.assembly import build_stages
+    from avrd_common.types import FilterInput, GuidanceInput, SimInput, VisionInput
+    from avrd_common.wire import through_wire
+    from avrd_ros import msg_convert as mc
+
+    st = build_stages(scenario.load("nominal", ["target.tumble_rate_deg_h=3000"], seed=4))
+    out = st.sim.step(SimInput())
+    att = None
+    checked = 0
+    for _ in range(40):
+        ci = out.cycle
+        assert _same(through_wire(ci), mc.cycle_from_msg(mc.cycle_to_msg(ci)))
+        meas = st.vision.step(VisionInput(through_wire(ci), att)).measurement
+        assert _same(through_wire(meas), mc.measurement_from_msg(mc.measurement_to_msg(meas)))
+        meas = through_wire(meas)
+        pos = st.position_filter.step(FilterInput(meas))
+        assert _same(through_wire(pos), mc.position_from_msg(mc.position_to_msg(pos)))
+        att = st.attitude_filter.step(FilterInput(meas))
+        assert _same(through_wire(att), mc.attitude_from_msg(mc.attitude_to_msg(att)))
+        att = through_wire(att)
+        cmd = st.guidance.step(GuidanceInput(meas, through_wire(pos), att, through_wire(ci))).command
+        assert _same(through_wire(cmd), mc.command_from_msg(mc.command_to_msg(cmd)))
+        out = st.sim.step(SimInput(through_wire(cmd), meas))
+        checked += 1
+        st.position_filter.reset()  # every cycle a fresh start: the filters' step() then needs no command
+        st.attitude_filter.reset()
+    assert checked == 40
+
+
 def test_cycle_truth_and_command_round_trip():
     from avrd_bringup import scenario
+    from avrd_bringup.assembly import build_stages
+    from avrd_common.types import SimInput
     from avrd_ros import msg_convert as mc
-    from avrd_sim.stage import make_truth
 
-    truth = make_truth(scenario.load("nominal").as_dict())
-    ci = truth.begin_cycle()
+    ci = build_stages(scenario.load("nominal")).sim.step(SimInput()).cycle
     back = mc.cycle_from_msg(mc.cycle_to_msg(ci))
     assert back.cycle == ci.cycle and back.lens == ci.lens and len(back.flashes) == 4
     for f, g in zip(ci.flashes, back.flashes, strict=True):

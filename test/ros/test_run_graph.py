@@ -35,8 +35,8 @@ def test_single_process_run_docks_and_bag_decodes_every_message(bag_path):
     from avrd_bringup import runner
 
     result = runner.run(_scenario(), mode="single", bag_dir=bag_path)
-    assert result["outcome"] == "docked", result
-    assert result["fuel_used_kg"] > 0 and result["misalignment_deg"] < 10
+    assert result.outcome == "docked", result
+    assert result.fuel_used_kg > 0 and result.misalignment_deg < 10
     bag = read_bag(bag_path)
     # every graph topic is there, custom types decoded field by field
     for topic in (tp.CYCLE_TRUTH, tp.MEASUREMENT, tp.POSITION_ESTIMATE, tp.ATTITUDE_ESTIMATE, tp.THRUSTER_COMMAND,
@@ -50,11 +50,11 @@ def test_single_process_run_docks_and_bag_decodes_every_message(bag_path):
     assert len(bag[tp.CYCLE_TRUTH][0][1].flashes) == 4
     final = bag[tp.RUN_STATUS][-1][1]
     assert final.state == "finished" and final.outcome == "docked"
-    assert final.sim_time == pytest.approx(result["sim_time_s"])
+    assert final.sim_time == pytest.approx(result.sim_time_s)
     # sim-time log times, monotone on the clock topic
     clock_ns = [t for t, _ in bag[tp.CLOCK]]
-    assert clock_ns == sorted(clock_ns) and clock_ns[-1] / 1e9 == pytest.approx(result["sim_time_s"], abs=1.3)
-    assert sum(len(v) for v in bag.values()) == result["recorded_messages"] + len(bag["/tf"]) + len(bag["/tf_static"])
+    assert clock_ns == sorted(clock_ns) and clock_ns[-1] / 1e9 == pytest.approx(result.sim_time_s, abs=1.3)
+    assert sum(len(v) for v in bag.values()) == result.recorded_messages + len(bag["/tf"]) + len(bag["/tf_static"])
 
 
 def test_single_and_multi_process_give_the_same_truth_trajectory(tmp_path):
@@ -63,15 +63,17 @@ def test_single_and_multi_process_give_the_same_truth_trajectory(tmp_path):
     sc = _scenario()
     single = runner.run(sc, mode="single", bag_dir=tmp_path / "single")
     multi = runner.run(sc, mode="multi", bag_dir=tmp_path / "multi")
-    assert single["outcome"] == multi["outcome"] == "docked"
+    assert single.outcome == multi.outcome == "docked"
     a, b = _truth_track(read_bag(tmp_path / "single")), _truth_track(read_bag(tmp_path / "multi"))
     assert a.shape == b.shape
     assert np.array_equal(a, b), "bit-identical truth in one process and in one process per node"
-    assert single["fuel_used_kg"] == multi["fuel_used_kg"]
-    # the pure cores without ROS follow the same trajectory (stamps are rounded to ns in messages)
-    pure = pipeline.run_pure(sc)
-    assert pure["outcome"] == "docked" and pure["sim_time_s"] == pytest.approx(single["sim_time_s"])
-    assert pure["fuel_used_kg"] == pytest.approx(single["fuel_used_kg"], rel=1e-6)
+    assert single.fuel_used_kg == multi.fuel_used_kg
+    # the pure cores without ROS follow the same trajectory, bit for bit (the wire's ns stamps included)
+    pure = pipeline.run_pure(sc, record=True)
+    assert pure.outcome == "docked" and pure.sim_time_s == single.sim_time_s
+    assert pure.fuel_used_kg == single.fuel_used_kg
+    p = np.array([[*h.truth.chase.position, *h.truth.chase.velocity[:1], h.truth.chase.mass] for h in pure.history])
+    assert np.array_equal(p, a[: len(p)]) and len(a) - len(p) in (0, 1), "the graph answers the terminal cycle too"
 
 
 def test_two_runs_at_once_do_not_see_each_other(tmp_path):
@@ -82,7 +84,7 @@ def test_two_runs_at_once_do_not_see_each_other(tmp_path):
         code = (
             "import json,sys; from avrd_bringup import scenario, runner; "
             f"r = runner.run(scenario.load('short_oracle', seed={seed}), mode='single', bag_dir=sys.argv[1]); "
-            "print(json.dumps({'domain': r['domain'], 'outcome': r['outcome']}))"
+            "print(json.dumps({'domain': r.domain, 'outcome': r.outcome}))"
         )
         procs.append(subprocess.Popen([sys.executable, "-c", code, str(tmp_path / f"run{seed}")], env=env,
                                       stdout=subprocess.PIPE, text=True))
@@ -107,9 +109,9 @@ def test_multi_process_run_aborts_when_a_node_dies_or_hangs(tmp_path, victim, si
 
     sc = _scenario(**{"run.node_timeout_s": 2.0, "run.time_limit_s": 2000, "chase.initial_position_m": "[-300, 0, 0]"})
     result = runner.run(sc, mode="multi", bag_dir=tmp_path / "bag", kill_node=(victim, 5, sig))
-    assert result["outcome"] == "aborted"
-    assert expect in result["detail"], result["detail"]
-    assert result["wall_time_s"] < 60
+    assert result.outcome == "aborted"
+    assert expect in result.detail, result.detail
+    assert result.wall_time_s < 60
     bag = read_bag(tmp_path / "bag")  # closed and readable
     final = bag[tp.RUN_STATUS][-1][1]
     assert final.state == "aborted" and victim in final.detail

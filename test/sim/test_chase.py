@@ -5,6 +5,7 @@ import pytest
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
 from avrd_common.geometry import Geometry, thruster_layout
+from avrd_common.outcomes import Outcome
 from avrd_common.types import ThrusterCommand
 from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig
 from avrd_sim.core import chase as ch
@@ -121,7 +122,7 @@ def test_fuel_exhaustion_ends_the_run_at_the_right_time():
     d = np.zeros(14)
     d[0] = 1.2
     m.end_cycle(ThrusterCommand(cycle=ci.cycle, t=t_cmd, durations=d))
-    assert m.outcome is not None and m.outcome.kind == "fuel_exhausted"
+    assert m.outcome is not None and m.outcome.outcome is Outcome.FUEL_EXHAUSTED
     assert m.outcome.t == pytest.approx(t_cmd + 0.05 / (c.FUEL_PER_IMPULSE * 360.0), abs=1e-9)
     assert m.fuel == 0.0 and m.outcome.fuel_used_kg == pytest.approx(0.05)
     t_end = m.t
@@ -133,6 +134,6 @@ def test_empty_tank_fires_nothing():
     m, coast = _model(fuel_kg=0.0), _model(fuel_kg=0.0)
     coast.begin_cycle()
     _fire(m, {1: 0.5})
-    assert m.outcome is not None and m.outcome.kind == "fuel_exhausted"
+    assert m.outcome is not None and m.outcome.outcome is Outcome.FUEL_EXHAUSTED
     assert m.t == pytest.approx(c.COMMAND_OFFSET)  # the run ends when the burn is commanded
     assert np.array_equal(m.chase_truth().velocity, coast.chase_truth().velocity)

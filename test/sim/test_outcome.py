@@ -4,6 +4,7 @@ import pytest
 
 from avrd_common import quaternion as qt
 from avrd_common.geometry import Geometry
+from avrd_common.outcomes import Outcome
 from avrd_sim.core.outcome import _project_cylinder, body_distance, detect, docking_metrics
 
 G = Geometry()
@@ -13,8 +14,8 @@ DOCKED_CENTRE = G.target_docking_tip + np.array([G.chase_docking_tip[0], 0.0, 0.
 
 
 def test_aligned_tips_dock():
-    assert detect(DOCKED_CENTRE, FACING, Q0, G, 0.4) == "docked"
-    assert detect(DOCKED_CENTRE + [0.0, 0.3, 0.2], FACING, Q0, G, 0.4) == "docked"  # 0.36 m off
+    assert detect(DOCKED_CENTRE, FACING, Q0, G, 0.4) is Outcome.DOCKED
+    assert detect(DOCKED_CENTRE + [0.0, 0.3, 0.2], FACING, Q0, G, 0.4) is Outcome.DOCKED  # 0.36 m off
     assert detect(DOCKED_CENTRE + [0.0, 0.3, 0.3], FACING, Q0, G, 0.4) is None  # 0.42 m off, bodies clear
 
 
@@ -24,8 +25,8 @@ def test_docking_follows_a_rotated_target():
     chase_att = qt.from_dcm(np.array([[0, 0, 1], [0, 1, 0], [-1, 0, 0]], dtype=float))  # chase x = primary +z
     assert np.allclose(qt.rotate_to_primary(chase_att, [1, 0, 0]), [0, 0, 1])
     centre = tip - qt.rotate_to_primary(chase_att, G.chase_docking_tip)
-    assert detect(centre, chase_att, qt_, G, 0.4) == "docked"
-    assert detect(centre, chase_att, Q0, G, 0.4) != "docked"
+    assert detect(centre, chase_att, qt_, G, 0.4) is Outcome.DOCKED
+    assert detect(centre, chase_att, Q0, G, 0.4) is not Outcome.DOCKED
 
 
 @pytest.mark.parametrize(
@@ -38,7 +39,7 @@ def test_docking_follows_a_rotated_target():
     ],
 )
 def test_crashes(centre, att):
-    assert detect(np.array(centre), att, Q0, G, 0.4) == "crashed"
+    assert detect(np.array(centre), att, Q0, G, 0.4) is Outcome.CRASHED
 
 
 def test_clear_and_exact_distances():
@@ -75,8 +76,8 @@ def test_docked_takes_precedence_over_touching_bodies():
     flush = Geometry(chase_docking_tip=np.array([1.0, 0.0, 0.0]), target_docking_tip=np.array([4.55, 0.0, 0.0]))
     centre = np.array([5.55, 0.0, 0.0])  # chase front face on the target end face
     assert body_distance(centre, FACING, Q0, flush) < 1e-3
-    assert detect(centre, FACING, Q0, flush, 0.4) == "docked"
-    assert detect(centre, FACING, Q0, flush, 0.0) in ("docked", "crashed")
+    assert detect(centre, FACING, Q0, flush, 0.4) is Outcome.DOCKED
+    assert detect(centre, FACING, Q0, flush, 0.0) in (Outcome.DOCKED, Outcome.CRASHED)
 
 
 def test_metrics_closing_speed_lateral_miss_and_misalignment():

@@ -7,6 +7,7 @@ import pytest
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
 from avrd_common.geometry import Geometry, thruster_layout
+from avrd_common.outcomes import Outcome
 from avrd_common.types import ThrusterCommand
 from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig
 from avrd_sim.core.truth import TruthModel
@@ -103,7 +104,7 @@ def test_time_limit_and_freeze():
         ci = m.begin_cycle()
         assert m.outcome is None
         m.end_cycle(_command(ci, m.t, np.zeros(14)))
-    assert m.outcome is not None and m.outcome.kind == "time_limit" and m.t == 2.0 and m.outcome.t == 2.0
+    assert m.outcome is not None and m.outcome.outcome is Outcome.TIME_LIMIT and m.t == 2.0 and m.outcome.t == 2.0
     state = m.state_vector()
     ci = m.begin_cycle()  # frozen: the flashes all see the final state
     assert m.t == 2.0 and all(f.chase.t == 2.0 for f in ci.flashes)
@@ -120,7 +121,7 @@ def test_docking_through_the_api():
     m = _model(target=TargetConfig(initial_ypr_deg=(0.0, 0.0, 0.0), tumble_rate_deg_h=0.0), chase=chase)
     m.advance(5.0)
     o = m.outcome
-    assert o is not None and o.kind == "docked"
+    assert o is not None and o.outcome is Outcome.DOCKED
     assert o.t == pytest.approx(2.0, abs=1.5 / 30)  # 0.2 m to go at 0.1 m/s, detected within a sub-step
     assert o.tip_distance_m <= 0.4 and o.closing_speed_mps == pytest.approx(0.1, abs=1e-3)
     assert o.misalignment_deg < 1e-6 and o.lateral_miss_m < 1e-6 and o.fuel_used_kg == 0.0
@@ -131,7 +132,7 @@ def test_crash_through_the_api():
                         initial_position_sigma_m=(0.0, 0.0, 0.0), initial_velocity_sigma_mps=(0.0, 0.0, 0.0))
     m = _model(target=TargetConfig(initial_ypr_deg=(0.0, 0.0, 0.0), tumble_rate_deg_h=0.0), chase=chase)
     m.advance(5.0)
-    assert m.outcome is not None and m.outcome.kind == "crashed"
+    assert m.outcome is not None and m.outcome.outcome is Outcome.CRASHED
     assert m.outcome.t == pytest.approx(1.7, abs=1.5 / 30)  # box bottom 3.0 m → cylinder top 2.15 m at 0.5 m/s
 
 
@@ -160,5 +161,5 @@ def test_300_s_run_is_fast():
         ci = m.begin_cycle()
         m.end_cycle(_command(ci, m.t, _pattern(k)))
         k += 1
-    assert m.outcome.kind == "time_limit" and m.t == 300.0
+    assert m.outcome.outcome is Outcome.TIME_LIMIT and m.t == 300.0
     assert time.process_time() - t0 < 3.0  # ≈ 0.6 s on the reference machine; loose against CI noise

@@ -46,7 +46,7 @@ def process(stage, cycle, keep_images: bool = False):
     """
     from avrd_vision.core.pipeline import annotate
 
-    frames = stage.sensor.step(cycle, keep_all=keep_images)
+    frames, notes = stage.sensor.step(cycle, keep_all=keep_images)
     meas = stage.measurer.step(frames)
-    annotate(meas, frames)
+    annotate(meas, notes)
     return meas, (frames.images if keep_images else None)

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from conftest import facing_scene, process, random_scene
 
-from avrd_common.constants import FLASH_DT
+from avrd_common.constants import CYCLE_DT, FLASH_DT
 from avrd_common.quaternion import angle_between_deg, dcm, integrate_body_rate
 from avrd_common.schema import ConfigError, build
-from avrd_common.types import ChaseTruth, CycleInput, FlashTruth, ImuSample, TargetTruth
+from avrd_common.types import AttitudeEstimate, ChaseTruth, CycleInput, FlashTruth, ImuSample, TargetTruth, VisionInput
 from avrd_vision.config import VisionConfig
 from avrd_vision.core.pipeline import VisionStage
 from avrd_vision.scenes import static_cycle
@@ -78,12 +78,22 @@ def _nan_cycle(geometry):
         (lambda g: replace(facing_scene(50.0, g), lens="zoom"), "unknown lens 'zoom'"),
         (lambda g: replace(facing_scene(50.0, g), flashes=facing_scene(50.0, g).flashes[::-1][:3]), "expected 4"),
         (lambda g: replace(facing_scene(50.0, g), imu=ImuSample(0.1, np.zeros(4), np.zeros(3))), "invalid IMU"),
+        (lambda g: replace(facing_scene(50.0, g), t0=float("nan")), "non-finite t0"),
     ],
 )
 def test_bad_input_is_invalid_not_an_exception(geometry, config, make, reason):
-    meas, images = process(VisionStage(config, geometry, 0), make(geometry), keep_images=True)
+    stage = VisionStage(config, geometry, 0)
+    frames, _ = stage.sensor.step(make(geometry), keep_all=True)
+    assert frames.fault.startswith(reason) and frames.images == []  # the camera renders nothing
+    meas = stage.measurer.step(frames)
     assert not meas.valid and meas.reason.startswith(reason)
-    assert images is None
+    if reason == "non-finite t0":
+        assert np.isnan(meas.t)
+    else:
+        assert meas.t == pytest.approx(3 * FLASH_DT)  # still stamped at the epoch t0 + 0.1 s
+    # through step, on an image cycle: the same invalid measurement and no image to record
+    out = VisionStage(config, geometry, 0, image_every_cycles=1).step(VisionInput(make(geometry)))
+    assert not out.measurement.valid and out.measurement.reason.startswith(reason) and out.image is None
 
 
 def test_lamp_behind_camera_or_out_of_view(geometry, config):
@@ -146,3 +156,70 @@ def test_speed_one_cycle(geometry, config):
         ms = (time.perf_counter() - t) / len(cycles) * 1e3
         print(f"\nvision cycle (4 frames 640x480, clutter={clutter}): {ms:.2f} ms, {n_valid}/{len(cycles)} valid")
         assert n_valid > 0.8 * len(cycles)
+
+
+def test_step_returns_the_4th_frame_on_image_cycles_only(geometry, config):
+    cycles = [facing_scene(r, geometry, cycle=k, t0=k * CYCLE_DT) for k, r in enumerate((100.0, 95.0, 90.0, 85.0))]
+    stage, twin = VisionStage(config, geometry, 5, image_every_cycles=2), VisionStage(config, geometry, 5)
+    assert [stage.wants_image(k) for k in range(5)] == [True, False, True, False, True]
+    for cyc in cycles:
+        out = stage.step(VisionInput(cyc))
+        meas, frames = process(twin, cyc, keep_images=stage.wants_image(cyc.cycle))  # the same frames, by hand
+        assert out.measurement.valid and out.measurement.cycle == cyc.cycle
+        np.testing.assert_array_equal(out.measurement.chase_position, meas.chase_position)
+        if cyc.cycle % 2 == 0:
+            assert out.image is not None and out.image.shape == (480, 640)
+            np.testing.assert_array_equal(out.image, frames[3])
+        else:
+            assert out.image is None
+    never = VisionStage(config, geometry, 5)  # image_every_cycles = 0: never
+    assert all(never.step(VisionInput(cyc)).image is None for cyc in cycles)
+
+
+def test_step_offers_the_attitude_estimate_as_prior_before_measuring(geometry, config):
+    q_t = np.array([0.0, 0.0, 0.0, 1.0])
+    sure = AttitudeEstimate(0, 0.1, np.concatenate([q_t, np.zeros(3)]), np.eye(7) * 1e-4)
+    vague = AttitudeEstimate(0, 0.1, np.concatenate([q_t, np.zeros(3)]), np.eye(7) * 10.0)  # PA = 10: the start
+    stage = VisionStage(config, geometry, 0)
+    calls = []
+    offer, measure = stage.measurer.set_attitude_prior, stage.measurer.step
+
+    def spy_offer(t, q):
+        calls.append(("prior", t, q))
+        offer(t, q)
+
+    def spy_measure(frames):
+        calls.append(("measure",))
+        return measure(frames)
+
+    stage.measurer.set_attitude_prior, stage.measurer.step = spy_offer, spy_measure
+    cyc = facing_scene(80.0, geometry, cycle=1, t0=CYCLE_DT)
+    assert stage.step(VisionInput(cyc, sure)).measurement.valid
+    assert [k[0] for k in calls] == ["prior", "measure"] and calls[0][1] == 0.1
+    np.testing.assert_array_equal(calls[0][2], q_t)
+    calls.clear()
+    stage.step(VisionInput(cyc, vague))  # not informative yet: no prior (prior_from_estimate gives None)
+    assert calls[0][0] == "prior" and calls[0][2] is None
+    calls.clear()
+    stage.step(VisionInput(cyc))  # no attitude filter (phase2): nothing offered
+    assert [k[0] for k in calls] == ["measure"]
+
+
+def test_reset_and_make_vision(geometry, config):
+    from avrd_common.run_config import RunConfig
+    from avrd_vision.stage import make_vision
+
+    stage = make_vision(config, RunConfig(image_every_cycles=3), seed=9)
+    assert stage.image_every_cycles == 3 and stage.wants_image(3) and not stage.wants_image(4)
+    cycles = [facing_scene(r, geometry, cycle=k, t0=k * CYCLE_DT) for k, r in enumerate((60.0, 55.0, 50.0))]
+    first = [stage.step(VisionInput(cyc)) for cyc in cycles]
+    stage.reset()
+    again = [stage.step(VisionInput(cyc)) for cyc in cycles]
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a.measurement.chase_position, b.measurement.chase_position)
+        assert (a.image is None) == (b.image is None)
+        if a.image is not None:
+            np.testing.assert_array_equal(a.image, b.image)
+    other = make_vision(config, RunConfig(), seed=10)
+    assert not np.array_equal(other.step(VisionInput(cycles[0])).measurement.chase_position,
+                              first[0].measurement.chase_position)

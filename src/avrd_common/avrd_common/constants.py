@@ -1,12 +1,12 @@
 """Constants of MCR-84-502 (INIPAR, DOCK) and the project's documented choices where the seed is silent.
 
-Every value cites its source; ``(choice)`` marks a value the seed does not give (digest §8/§9).
+Every value cites its source; ``(choice)`` marks a value the seed does not give (docs/seed-digest.md §8/§9).
 """
 from __future__ import annotations
 
 import math
 
-# --- timing (DOCK, 400; digest §2) -------------------------------------------------------------
+# --- timing (DOCK, 400; docs/seed-digest.md §2) -------------------------------------------------------------
 FLASH_DT = 1.0 / 30.0
 """Interval between lamp flashes: one video frame (DOCK raw ``0333333``)."""
 FLASH_SEQUENCE = (2, 1, 3, 2)
@@ -28,17 +28,17 @@ R_EARTH = 6378137.0
 ORBIT_ALTITUDE = 300e3
 """LDEF's 300 km circular orbit (§II)."""
 MEAN_MOTION = math.sqrt(MU_EARTH / (R_EARTH + ORBIT_ALTITUDE) ** 3)
-"""n ≈ 1.157e-3 rad/s (inference, digest §1)."""
+"""n ≈ 1.157e-3 rad/s (inference, docs/seed-digest.md §1)."""
 
 # --- units (INIPAR) ---------------------------------------------------------------------------
 DEG_H_TO_RAD_S = math.pi / (180.0 * 3600.0)
 """TUMRAT factor 4.848137E-6 (rad/s per deg/h)."""
 
-# --- chase vehicle (INIPAR, digest §3.2) ------------------------------------------------------
+# --- chase vehicle (INIPAR, docs/seed-digest.md §3.2) ------------------------------------------------------
 EMPTY_MASS = 1800.0
 """MEMPTV, kg."""
 INITIAL_FUEL = 200.0
-"""(choice) Initial fuel load, kg; the seed's initial mass is unreadable (digest §3.1)."""
+"""(choice) Initial fuel load, kg; the seed's initial mass is unreadable (docs/seed-digest.md §3.1)."""
 EMPTY_INERTIA_DIAG = (1055.0, 1905.0, 1905.0)
 """INERCV, kg·m², off-diagonal read as zero."""
 FUEL_INERTIA_PER_KG_DIAG = (0.781, 0.706, 0.706)

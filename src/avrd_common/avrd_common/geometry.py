@@ -1,5 +1,5 @@
 """Vehicle geometry: frames, docking fixtures, the three-lamp docking aid, the camera mount and the
-14 thrusters. The seed gives none of the positions (digest §8); these are the project's choices.
+14 thrusters. The seed gives none of the positions (docs/seed-digest.md §8); these are the project's choices.
 
 Frames (REP-103, right-handed, metres):
 
@@ -53,7 +53,7 @@ CAMERA_OFFSET = np.array([1.00, 0.0, 1.20])
 class ThrusterLayout:
     """14 thrusters (the report's F1, AK2, AK3): unit force directions, positions, forces (chase axes).
 
-    Numbering (the seed's signs and indices are lost, digest §3.3; a self-consistent layout):
+    Numbering (the seed's signs and indices are lost, docs/seed-digest.md §3.3; a self-consistent layout):
 
     * 1: +x (aft, fires forward) and 14: −x, axial, on the centre line (no torque).
     * 2–5: y thrusters: 2 = +y front, 3 = +y rear, 4 = −y front, 5 = −y rear (front/rear at x = ±0.75):
@@ -90,7 +90,7 @@ def thruster_layout(side_thrust: float = c.SIDE_THRUST_PHASE3, axial_thrust: flo
         [0, a, 0], [0, -a, 0], [0, a, 0], [0, -a, 0],
         [a, 0, 0],
     ]
-    forces = np.full(14, side_thrust)
+    forces = np.full(c.N_THRUSTERS, side_thrust)
     forces[[0, 13]] = axial_thrust
     return ThrusterLayout(np.array(dirs, dtype=float), np.array(pos, dtype=float), forces)
 

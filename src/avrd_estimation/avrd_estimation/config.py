@@ -1,8 +1,8 @@
 """Scenario sections owned by the estimation stage: the position filter and the target-attitude filter.
 
 Validated by :mod:`avrd_common.schema` (frozen dataclasses, ``min``/``max``/``doc`` metadata, ``validate``).
-Defaults are the report's INIPAR / PRPESA values (digest §3.4) where the seed gives them, and the project's
-documented choices where it does not (digest §8: PROPES and the position-filter Q are not in the seed).
+Defaults are the report's INIPAR / PRPESA values (docs/seed-digest.md §3.4) where the seed gives them, and the project's
+documented choices where it does not (docs/seed-digest.md §8: PROPES and the position-filter Q are not in the seed).
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ Vec7 = tuple[float, float, float, float, float, float, float]
 
 @dataclass(frozen=True)
 class PositionFilterConfig:
-    """Position filter (INCORP, ESTCOV, KALGAN, UPDSTA, UPDCOV, PROPES; digest §3.4, §4.4).
+    """Position filter (INCORP, ESTCOV, KALGAN, UPDSTA, UPDCOV, PROPES; docs/seed-digest.md §3.4, §4.4).
 
     ``initial_state`` velocity is 0, not the listing's raw ``ESTATE(4..6)=1``: a 1 m/s prior mean along every
     axis with σ = 0.17 m/s (P = .03) would be a 5.8σ claim; the OCR regularly drops leading digits/decimals and the
@@ -102,7 +102,7 @@ class PositionFilterConfig:
 
 @dataclass(frozen=True)
 class AttitudeFilterConfig:
-    """Target-attitude filter (PRPESA, INCRPA, ATMCOV, XFORM; digest §3.4, §4.2, §4.3).
+    """Target-attitude filter (PRPESA, INCRPA, ATMCOV, XFORM; docs/seed-digest.md §3.4, §4.2, §4.3).
 
     ``initial_state`` = ESTA = (0,0,0,1, 0,0,0): the raw listing sets all seven to 0, but q4 must be 1 for a unit
     quaternion. ``q_diag`` is the PRPESA DATA statement read as diag(5e-5 ×4, 4 ×3) *per propagation of CYCLE_DT*;

@@ -2,7 +2,7 @@
 
 The seed gives the structure (SETGOL's anticipation 0.2 s/m up to 20 s, 2σ margin beyond 12 m, 0–19.5 m
 misalignment allowance, CONLAW's goal box and widened deadband, the 15 m lens switch) but none of the
-CONLAW/SELECT/THRUST values (digest §4.7, §8); every other default below is a documented choice.
+CONLAW/SELECT/THRUST values (docs/seed-digest.md §4.7, §8); every other default below is a documented choice.
 """
 from __future__ import annotations
 

@@ -54,11 +54,6 @@ def section(scenario: dict[str, Any], path: str, cls: type[T]) -> T:
     return build(cls, value, path)
 
 
-def scenario_of(node: Node) -> dict[str, Any]:
-    """The validated scenario the runner handed this node (a plain mapping)."""
-    return json.loads(node.get_parameter("scenario").get_parameter_value().string_value)
-
-
 def make_executor(context):
     """The executor every AVRD process spins: rclpy's EventsExecutor (about 20 % less overhead per message than
     the SingleThreadedExecutor here, same results); ``AVRD_EXECUTOR=single`` selects the classic one."""

@@ -2,7 +2,7 @@
 
 Validated by :func:`avrd_common.schema.build` (field metadata ``min``/``max``/``doc``).
 
-Choices where the seed is unclear (MCR-84-502 digest §2, §8, §9):
+Choices where the seed is unclear (MCR-84-502 docs/seed-digest.md §2, §8, §9):
 
 * **Sensor**: a 2/3-inch format, 8.8 mm × 6.6 mm, for both profiles. ``broadcast`` reads it as
   640 × 480 pixels (the Phase 3 "broadcast quality" camera, ~480 active lines); ``line128`` as 170 × 128

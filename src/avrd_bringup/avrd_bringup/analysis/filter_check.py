@@ -213,9 +213,9 @@ def run_filter_check(
             l_norm2[run, k] = float(l_true @ l_true)
             att_l_var[run, k] = float(np.trace(ae.cov[4:, 4:]))
 
-            durations = np.zeros(14)
+            durations = np.zeros(c.N_THRUSTERS)
             if rng.random() < fire_probability:
-                on = rng.choice(14, size=int(rng.integers(1, 4)), replace=False)
+                on = rng.choice(c.N_THRUSTERS, size=int(rng.integers(1, 4)), replace=False)
                 durations[on] = rng.uniform(0.1, c.CYCLE_DT, size=on.size)
             t_cmd = tk + cmd_delay
             cmd = ThrusterCommand(cycle=k, t=t_cmd, durations=durations)

@@ -17,8 +17,12 @@ def reference_table() -> str:
 
     from ..scenario import Scenario
 
+    def cell(text: str) -> str:
+        return text.replace("|", "\\|")
+
     lines = ["| key | default | meaning |", "|---|---|---|"]
-    lines += [f"| `{name}` | `{json.dumps(default)}` | {doc} |" for name, doc, default in field_docs(Scenario)]
+    for name, doc, default in field_docs(Scenario):
+        lines.append(f"| `{name}` | `{cell(json.dumps(default))}` | {cell(doc)} |")
     return "\n".join(lines)
 
 

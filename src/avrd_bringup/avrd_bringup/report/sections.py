@@ -113,11 +113,11 @@ def _section_completeness(campaign: dict[str, Any] | None, clean: list[dict[str,
 
 def _section_table_iv2(summary: list[dict[str, Any]]) -> list[str]:
     lines = ["## Table IV-2: fuel use and time of flight, old (Phase 2) and new (Phase 3) systems", "",
-             "Paper values: project reading of Table IV-2 (OCR column groups swapped, digest §5). Ours: median "
-             "[25th, 75th percentile] over the docked runs; *paper-style* median: over all completed runs with a "
-             "run not docked within 280 s counted as ∞ (how the paper's ∞ entries arise). Success: docked / "
-             "completed runs, 95 % Wilson interval. Misalignment: median over docked runs. Failed/timeout: software "
-             "failures, not in the rates.", ""]
+             "Paper values: project reading of Table IV-2 (OCR column groups swapped, docs/seed-digest.md §5). "
+             "Ours: median [25th, 75th percentile] over the docked runs; *paper-style* median: over all completed "
+             "runs with a run not docked within 280 s counted as ∞ (how the paper's ∞ entries arise). Success: "
+             "docked / completed runs, 95 % Wilson interval. Misalignment: median over docked runs. "
+             "Failed/timeout: software failures, not in the rates.", ""]
     others = sorted({s["axis"] for s in summary if s["axis"] not in (POOLED, "pitch", "yaw")})
     if others:
         lines += [f"Note: Table IV-2 is for pitch or yaw tumble; the pooled rows below also hold runs about "

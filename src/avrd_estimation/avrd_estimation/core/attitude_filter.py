@@ -8,7 +8,7 @@ The update is the report's EKF linearised in the *estimated target body frame* (
 4. x* = [0,0,0,1, L̂] + K ν (eq [26]); P* ← (I − KG) P* (eq [27], in Joseph form for symmetry/PSD);
 5. q̂ ← T q*, P ← X(T) P* X(T)ᵀ (eq [28], [29]).
 
-Choices where the seed is unclear (digest §4.3, §9):
+Choices where the seed is unclear (docs/seed-digest.md §4.3, §9):
 
 * **R 4×4 vs G 3×7**: G has three rows, so only the upper-left 3×3 of the reported R (eq [19]) is used: it is the
   covariance of the vector part of the measurement error quaternion in target axes. R₄₄ = v/100 says the scalar

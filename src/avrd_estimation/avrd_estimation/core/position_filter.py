@@ -3,7 +3,7 @@
 State: chase position and velocity in the primary frame (ESTATE(6), P(6,6)); measurement CVPOS (chase position,
 primary) with R already rotated into primary by the vision stage (ESTCOV, eq [30]-[33]); G = [I₃ 0].
 
-Choices where the seed is unclear (digest §4.4, §9):
+Choices where the seed is unclear (docs/seed-digest.md §4.4, §9):
 
 * **Gate** ("check for ridiculous value"): the listing tests eᵀ P_rr⁻¹ e ≤ 1.60. Both the number and the matrix are
   replaced: the innovation e = CVPOS − r̂ has covariance S = P_rr + R, not P_rr (R is never small here — at 300 m

@@ -1,7 +1,8 @@
 """PROPES (430): propagation of the chase position/velocity estimate over one decision interval.
 
 The seed names the error sources (§V.C.2: velocity error growing into position, thrust not exactly known,
-gravity gradient, model/numerical error) but gives no formulas (digest §4.4, §8). This module supplies them:
+gravity gradient, model/numerical error) but gives no formulas (docs/seed-digest.md §4.4, §8). This module
+supplies them:
 
 * **Dynamics** ṙ = v, v̇ = G(t) r + A_cᵀ F_body(t) / m(t), piecewise constant between firing start/end times.
   F_body = Σ of the firing thrusters' ``layout.force_matrix`` columns; A_c from the latest IMU sample (the IMU at

@@ -1,6 +1,6 @@
 """Input checks shared by both filters: each returns ``""`` when the input is usable, else the reason.
 
-Why separate: the filters must never let bad input touch their state (digest §4.4 INCORP stops the run on a
+Why separate: the filters must never let bad input touch their state (docs/seed-digest.md §4.4 INCORP stops the run on a
 singular P; here we refuse the input instead and carry on), and both filters need the same tests.
 """
 from __future__ import annotations

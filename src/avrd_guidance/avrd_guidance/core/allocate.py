@@ -3,7 +3,7 @@
 The report's thrusters are on/off (bang-bang): within a decision cycle a thruster fires for a duration
 from the command time. Given a wanted body force impulse J (N·s) and torque impulse H (N·m·s), this
 computes per-thruster durations (s) using the per-channel structure of the layout (see
-:mod:`avrd_guidance.core.select`):
+:mod:`avrd_guidance.core.channels`):
 
 * x: thruster 1 or 14 for |Jx| / F.
 * y+yaw and z+pitch: each of the four thrusters of a channel has a force sign s and torque sign t
@@ -21,9 +21,10 @@ from __future__ import annotations
 import numpy as np
 
 from avrd_common import constants as c
+from avrd_common.constants import N_THRUSTERS
 from avrd_common.geometry import ThrusterLayout
 
-from .select import ROLL_MINUS, ROLL_PLUS, X_MINUS, X_PLUS, Y_YAW, Z_PITCH
+from .channels import ROLL_MINUS, ROLL_PLUS, X_MINUS, X_PLUS, Y_YAW, Z_PITCH
 
 
 def _unit(layout: ThrusterLayout, j: int, axis_f: int, axis_t: int) -> tuple[float, float]:
@@ -60,7 +61,7 @@ def impulse_durations(
     """
     jf = np.asarray(force_impulse, dtype=float).reshape(3)
     ht = np.asarray(torque_impulse, dtype=float).reshape(3)
-    d = np.zeros(14)
+    d = np.zeros(N_THRUSTERS)
     if not (np.all(np.isfinite(jf)) and np.all(np.isfinite(ht))) or max_pulse <= 0.0:
         return d
     channels: list[dict[int, float]] = []

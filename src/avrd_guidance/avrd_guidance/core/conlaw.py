@@ -20,7 +20,7 @@ Design (choices, documented):
   inside ``aid_loss_backaway_range_m`` (dead reckoning close to a tumbling body is trusted only briefly).
 * Attitude, per axis: no action inside the error and rate deadbands; otherwise a rate command
   −clip(e/τ, ±ω_max) (zero inside the error deadband), and an angular impulse I (ω_cmd − ė).
-* Chase inertia: INERCV + FULDIS (m − MEMPTV) (INIPAR, digest §3.2).
+* Chase inertia: INERCV + FULDIS (m − MEMPTV) (INIPAR, docs/seed-digest.md §3.2).
 """
 from __future__ import annotations
 

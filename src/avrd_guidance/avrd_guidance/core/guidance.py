@@ -18,7 +18,7 @@ Choices (seed unclear, documented):
 
 * The estimates are brought to the command time by Euler propagation (thrusters off) plus the part of
   the previous command's impulse fired after the estimate epoch, which the filter has not yet seen
-  (the thrust changes 0.6333 s after the 4th flash, digest §2). The position covariance is carried with
+  (the thrust changes 0.6333 s after the 4th flash, docs/seed-digest.md §2). The position covariance is carried with
   Φ = [[I, Δt I], [0, I]].
 * RPY (phase 3) propagates the estimates CYCLE_DT beyond the estimate epoch (the end of the decision
   interval); phase 2 uses the errors at the command time (chase attitude from the IMU at that time).

@@ -1,7 +1,7 @@
 """THRUST: one decision cycle's strategy (SETGOL → MODGOL → CONLAW → SELECT) from what guidance knows.
 
 The report's THRUST (DOCK step 16) turns the estimates and RPY's errors into thruster forces through
-STRAT, SETGOL, MODGOL, CONLAW and SELECT (digest §7; no bodies in the seed). Here the same chain serves
+STRAT, SETGOL, MODGOL, CONLAW and SELECT (docs/seed-digest.md §7; no bodies in the seed). Here the same chain serves
 both the truth-fed oracle and the paper guidance: each builds a :class:`Knowledge` (truth or estimates,
 all at the command time) and calls :func:`plan`.
 
@@ -122,7 +122,8 @@ def unseen_dv(
     """Velocity change (primary) from the part of the previous command fired between t_from and t_to.
 
     The estimate (or the oracle's truth) refers to the 4th flash; the previous command keeps firing after it
-    until the new command time (digest §2), and neither the estimate nor the truth at the epoch contains it.
+    until the new command time (docs/seed-digest.md §2), and neither the estimate nor the truth at the epoch
+    contains it.
     """
     if last is None or not t_to > t_from:
         return np.zeros(3)

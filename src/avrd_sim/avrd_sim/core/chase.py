@@ -1,6 +1,6 @@
 """6-DOF chase truth: the report's STATE(14) and its derivative (STPRIM, 902, whose body the seed lacks).
 
-State layout (digest §3.1): r (0:3) and v (3:6) in the primary frame; L (6:9) angular momentum in the
+State layout (docs/seed-digest.md §3.1): r (0:3) and v (3:6) in the primary frame; L (6:9) angular momentum in the
 primary frame; q (9:13) chase attitude relative to primary, scalar last; m (13) mass, kg.
 
 Equations of motion (our STPRIM):

@@ -1,7 +1,7 @@
 """The chase IMU (IMU, 490): measured attitude relative to primary and body rates.
 
 The seed's IMU is perfect: it forms GP = T(GO)ᵀ·STATE(10:13) (the attitude relative to the primary frame)
-and the body rate by ANGVEC from the true angular momentum (digest §4.8). Our truth attitude is already
+and the body rate by ANGVEC from the true angular momentum (docs/seed-digest.md §4.8). Our truth attitude is already
 relative to the primary frame, so GO drops out. We add small white noise (:class:`ImuConfig`): the
 attitude is perturbed by a body-frame rotation vector δθ ~ N(0, σ_att²) per axis, q_meas = q ⊙ exp(½δθ),
 and each rate axis gets N(0, σ_rate²). Zero sigmas reproduce the perfect IMU exactly. The generator is

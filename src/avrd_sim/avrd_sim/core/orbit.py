@@ -2,7 +2,7 @@
 
 The seed lists differential gravity among the disturbances (§V: "differential gravitational
 accelerations between the chase vehicle and the target, due to gravity gradient, even when the
-thrusters are not used") but STPRIM's body is missing (digest §4.8, §8). We model it linearised about
+thrusters are not used") but STPRIM's body is missing (docs/seed-digest.md §4.8, §8). We model it linearised about
 the target, in the **non-rotating primary frame** of :mod:`avrd_common.geometry` (axes frozen at t = 0:
 x along-track, z radial out, y orbit normal). The target's radial unit vector turns about +y:
 

@@ -1,7 +1,7 @@
 """End-of-run detection (DOKCHK, and the crash test the seed lacks) and the docking metrics.
 
 DOKCHK (STATE, DOKRAD, HDT, T → DOCKED) is called once per cycle in the seed and its body is missing
-(digest §7, §8). Our choices:
+(docs/seed-digest.md §7, §8). Our choices:
 
 * **docked**: the chase fixture tip (HDC, chase axes) and the target fixture tip (HDT, target axes) are
   within ``docking_radius`` (DOKRAD). It takes precedence over a crash.

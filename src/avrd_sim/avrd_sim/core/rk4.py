@@ -1,7 +1,7 @@
 """Generic fixed-step fourth-order Runge–Kutta (PROPTR / COMPK1–COMPK4, 420–424).
 
 PROPTR advances the truth state over DT in sub-steps ``STEP = AMIN1(<max step>, TLEFT)`` with the
-classical RK4 weights (K₁ + 2K₂ + 2K₃ + K₄)/6 (digest §4.8; the OCR weights are garbled but the header
+classical RK4 weights (K₁ + 2K₂ + 2K₃ + K₄)/6 (docs/seed-digest.md §4.8; the OCR weights are garbled but the header
 says RK4). This module is that scheme for any ``y' = f(t, y)`` on numpy arrays; the truth model calls
 :func:`rk4_step` once per sub-step and re-normalises its quaternions itself (PROPTR does the same).
 """

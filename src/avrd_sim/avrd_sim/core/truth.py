@@ -1,6 +1,6 @@
 """The truth model both the sim node and the no-ROS pipeline drive: DOCK's truth side, explicit in/out.
 
-One decision cycle (DOCK, 400; digest §2), t₀ = first flash:
+One decision cycle (DOCK, 400; docs/seed-digest.md §2), t₀ = first flash:
 
 * :meth:`TruthModel.begin_cycle` records the truth at the four flashes t₀ + k/30 (lamps 2, 1, 3, 2), samples
   the IMU at the 4th flash (the measurement epoch), then advances to the thruster command change
@@ -133,7 +133,7 @@ class TruthModel:
         return ch.to_truth(self._t, self._y[:ch.STATE_SIZE])
 
     def target_truth(self) -> TargetTruth:
-        q = np.array(self._y[14:18])
+        q = np.array(self._y[ch.STATE_SIZE:])
         return TargetTruth(t=self._t, attitude=q, angular_momentum=np.array(self._target_L),
                            rate_body=target_rate_body(q, self._target_L, self._target_inertia))
 
@@ -209,9 +209,10 @@ class TruthModel:
                     exhausted = True
             y = rk4_step_floats(self._deriv, t, self._y, h)
             nc = 1.0 / math.sqrt(y[9] * y[9] + y[10] * y[10] + y[11] * y[11] + y[12] * y[12])
-            nt = 1.0 / math.sqrt(y[14] * y[14] + y[15] * y[15] + y[16] * y[16] + y[17] * y[17])
+            tq = y[ch.STATE_SIZE:]
+            nt = 1.0 / math.sqrt(tq[0] * tq[0] + tq[1] * tq[1] + tq[2] * tq[2] + tq[3] * tq[3])
             y[9:13] = [v * nc for v in y[9:13]]
-            y[14:18] = [v * nt for v in y[14:18]]
+            y[ch.STATE_SIZE:] = [v * nt for v in tq]
             if exhausted:
                 y[ch.MASS] = c.EMPTY_MASS
             self._y = y
@@ -238,7 +239,7 @@ class TruthModel:
         rng = math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
         if rng > self._clear_range:  # neither tip reach nor bounding spheres: nothing can happen
             return None
-        return detect(y[0:3], y[9:13], y[14:18], self._geometry, self._docking_radius)
+        return detect(y[ch.POS], y[ch.ATT], y[ch.STATE_SIZE:], self._geometry, self._docking_radius)
 
     def stop(self, outcome: Outcome) -> None:
         """End the run from outside the truth (``target_lost``: the camera has not seen the aid for too long)."""

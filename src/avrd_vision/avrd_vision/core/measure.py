@@ -24,8 +24,8 @@ from avrd_common.types import LampCentroid, NavMeasurement
 from ..config import VisionConfig
 from .camera import Camera, make_camera
 from .centroid import compensate_motion, find_centroid
+from .frames import Frames
 from .interpret import interpret
-from .sensor import Frames
 
 
 def _finite(*arrays: object) -> bool:

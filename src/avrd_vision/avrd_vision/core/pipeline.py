@@ -21,7 +21,7 @@ from ..config import VisionConfig
 from ..prior import prior_from_estimate
 from .camera import Camera
 from .measure import PoseMeasurer, invalid_lamp_reason
-from .sensor import CameraSensor, Frames
+from .sensor import CameraSensor
 
 
 class VisionStage:
@@ -48,18 +48,18 @@ class VisionStage:
         if inputs.prior is not None:  # with the attitude filter: estimate k-1 is the pose prior of cycle k
             self.measurer.set_attitude_prior(inputs.prior.t, prior_from_estimate(inputs.prior))
         keep = self.wants_image(inputs.cycle.cycle)
-        frames = self.sensor.step(inputs.cycle, keep_all=keep)
+        frames, notes = self.sensor.step(inputs.cycle, keep_all=keep)
         meas = self.measurer.step(frames)
-        annotate(meas, frames)
+        annotate(meas, notes)
         image = frames.images[-1] if keep and frames.images else None
         return VisionOutput(meas, image)
 
 
-def annotate(meas: NavMeasurement, frames: Frames) -> None:
+def annotate(meas: NavMeasurement, notes: list[str]) -> None:
     """Append the sensor's note to each invalid centroid's reason (and to the measurement's, if it is that one)."""
     first_bad = next((i for i, c in enumerate(meas.centroids) if not c.valid), None)
     for i, c in enumerate(meas.centroids):
-        note = frames.notes[i] if i < len(frames.notes) else ""
+        note = notes[i] if i < len(notes) else ""
         if not c.valid and note:
             c.reason = f"{c.reason} ({note})"
     if first_bad is not None and not meas.valid:

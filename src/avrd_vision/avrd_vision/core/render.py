@@ -1,4 +1,4 @@
-"""Synthetic 8-bit video frame for one lamp flash (the camera side of FLASH, 410; digest §8).
+"""Synthetic 8-bit video frame for one lamp flash (the camera side of FLASH, 410; docs/seed-digest.md §8).
 
 The seed simulates the camera only as a field-of-view test (FLASH returns U, V, VALID); a physical TV
 camera was used in Phase 2. Here one frame per flash is rendered so the centroiding is exercised:

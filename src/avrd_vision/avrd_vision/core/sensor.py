@@ -5,38 +5,24 @@ PSF, 1/r² brightness, read and shot noise, optional sunlit silhouette), applies
 (:mod:`.exposure`, closed on the frames it produced) and hands the frames, the lens they were taken with
 and the IMU sample of the 4th flash to the flight software (:mod:`.measure`). What it knows about why a lamp
 was not drawn (behind the camera, occluded, out of view) travels as ``notes``: diagnostics for the bag and
-the reader, which the flight software never reads.
+the reader, returned beside the frames: the flight software never receives them.
 
 Randomness: ``np.random.SeedSequence(seed).spawn(2)`` gives the pixel-noise stream and the silhouette
 texture (independent, so toggling ``clutter`` does not change the noise). Deterministic per seed.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from avrd_common.constants import FLASH_SEQUENCE
 from avrd_common.geometry import Geometry
-from avrd_common.types import CycleInput, ImuSample, Lens
+from avrd_common.types import CycleInput
 
 from ..config import VisionConfig
 from .camera import Camera, make_camera
 from .exposure import AutoExposure
+from .frames import Frames
 from .render import make_texture, render_flash
-
-
-@dataclass
-class Frames:
-    """What the camera delivers for one cycle: the frames of the four flashes and their context."""
-
-    cycle: int
-    t0: float  # time of the first flash (the flight software commanded the flashes: it knows when)
-    lens: Lens
-    imu: ImuSample | None
-    images: list[np.ndarray] = field(default_factory=list)  # (H, W) uint8, in FLASH_SEQUENCE order
-    notes: list[str] = field(default_factory=list)  # per flash: why the lamp was not drawn ('' if it was)
-    fault: str = ""  # the cycle could not be imaged at all (bad truth input), and why
 
 
 def _finite(*arrays: object) -> bool:
@@ -86,8 +72,9 @@ class CameraSensor:
         """The camera model for a lens (``long``/``short``)."""
         return self._cameras[lens]
 
-    def step(self, cycle: CycleInput, keep_all: bool = False) -> Frames:
-        """The frames of ``cycle``; the auto-iris then adjusts to what it saw.
+    def step(self, cycle: CycleInput, keep_all: bool = False) -> tuple[Frames, list[str]]:
+        """The frames of ``cycle`` and, per flash, why its lamp was not drawn ('' if it was: truth, for the reader
+        only); the auto-iris then adjusts to what it saw.
 
         ``keep_all``: the auto-iris looks at all four frames (else only the last one).
         """
@@ -95,15 +82,16 @@ class CameraSensor:
         t0 = float(cycle.t0) if _finite(cycle.t0) else float("nan")
         frames = Frames(cycle=cycle.cycle, t0=t0, lens=lens, imu=cycle.imu)  # type: ignore[arg-type]
         why = check_cycle(cycle)
+        notes: list[str] = []
         if why:
             frames.fault = why
-            return frames
+            return frames, notes
         cam = self._cameras[lens]
         texture = self._texture if self.config.clutter else None  # both lenses share the sensor
         for flash in cycle.flashes:
             image, info = render_flash(flash, self.config, cam, self.geometry, self._rng, texture,
                                        exposure=self.exposure.gain)
             frames.images.append(image)
-            frames.notes.append(info.reason)
+            notes.append(info.reason)
         self.exposure.update(frames.images if keep_all else frames.images[-1:])
-        return frames
+        return frames, notes

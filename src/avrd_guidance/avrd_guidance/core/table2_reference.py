@@ -1,6 +1,10 @@
-"""Thruster selection: ternary force/torque requests → on/off set of the 14 thrusters (SELECT, TABLE1/TABLE2).
+"""SELECT and TABLE2 (reference only: not on the run path): ternary force/torque requests → on/off thrusters.
 
-The report's SELECT calls TABLE1 and TABLE2; TABLE2 (digest §3.3) is a computed GO TO over 26 cases,
+**Not used by the guidance that flies**: the run path sizes proportional pulses (:mod:`.allocate`). This is the
+report's whole-interval on/off selection, kept to compare against and to test the layout; the faithful-guidance
+work (``guidance.allocation: table2``) puts it on the run path.
+
+The report's SELECT calls TABLE1 and TABLE2; TABLE2 (docs/seed-digest.md §3.3) is a computed GO TO over 26 cases,
 one per non-null combination of three ternary (−/0/+) axis commands (26 = 3³ − 1), setting E(j) = 1 for
 the thrusters to fire. Its printed entries use thrusters 2–9 only and its signs are lost, so the table is
 rebuilt here from the project layout (:func:`avrd_common.geometry.thruster_layout`), which decomposes
@@ -13,7 +17,7 @@ per channel:
 
 A force and a torque request on the same channel fire a single thruster (e.g. 2 alone: +y force and +z
 torque), exactly as TABLE2's single-thruster-per-channel entries suggest. TORQUE and FORCE (the sums
-Σ F1(j)E(j)·AK2/AK3) are :func:`net_force_torque`.
+Σ F1(j)E(j)·AK2/AK3) are :func:`avrd_guidance.core.channels.net_force_torque`.
 
 Choice (seed unclear): the ordering of TABLE2's 26 indices is lost; :func:`force_case_index` uses the
 base-3 number 9(fx+1) + 3(fy+1) + (fz+1) with the null case removed, 1-based.
@@ -24,16 +28,11 @@ from itertools import product
 
 import numpy as np
 
-from avrd_common.geometry import ThrusterLayout
+from avrd_common.constants import N_THRUSTERS
+
+from .channels import ROLL_MINUS, ROLL_PLUS, X_MINUS, X_PLUS, Y_YAW, Z_PITCH
 
 Ternary = tuple[int, int, int]
-
-# 0-based thruster indices (thruster number − 1) of each channel, from the geometry.py numbering.
-X_PLUS, X_MINUS = 0, 13
-# (force sign, torque sign) → thruster, for the two shared channels
-Y_YAW = {(1, 1): 1, (1, -1): 2, (-1, -1): 3, (-1, 1): 4}
-Z_PITCH = {(1, -1): 5, (1, 1): 6, (-1, 1): 7, (-1, -1): 8}
-ROLL_PLUS, ROLL_MINUS = (9, 10), (11, 12)
 
 FORCE_CASES: tuple[Ternary, ...] = tuple(c for c in product((-1, 0, 1), repeat=3) if c != (0, 0, 0))
 """The 26 non-null ternary force requests in TABLE2 order (see :func:`force_case_index`)."""
@@ -69,7 +68,7 @@ def select_thrusters(force_dir: tuple[int, int, int], torque_dir: tuple[int, int
     """
     fx, fy, fz = _ternary(force_dir, "force_dir")
     tx, ty, tz = _ternary(torque_dir, "torque_dir")
-    on = np.zeros(14)
+    on = np.zeros(N_THRUSTERS)
     idx: list[int] = []
     if fx:
         idx.append(X_PLUS if fx > 0 else X_MINUS)
@@ -94,14 +93,3 @@ def table2(index: int) -> np.ndarray:
     if not 1 <= int(index) <= len(FORCE_CASES):
         raise ValueError(f"TABLE2 index must be in 1..26, got {index!r}")
     return select_thrusters(FORCE_CASES[int(index) - 1], (0, 0, 0))
-
-
-def net_force_torque(on: np.ndarray, layout: ThrusterLayout) -> tuple[np.ndarray, np.ndarray]:
-    """FORCE and TORQUE: body force (N) and torque (N·m) of an on/off set (Σ F1(j)E(j)·AK2, ·AK3).
-
-    ``on`` may also hold weights (e.g. durations in s): the result is then the impulse (N·s, N·m·s).
-    """
-    on = np.asarray(on, dtype=float)
-    if on.shape != (14,):
-        raise ValueError(f"expected 14 thruster values, got shape {on.shape}")
-    return layout.force_matrix @ on, layout.torque_matrix @ on

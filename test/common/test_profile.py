@@ -1,0 +1,48 @@
+"""What a profile changes is scenario defaults; the graph's shape follows from the scenario through Wiring."""
+import pytest
+
+from avrd_bringup import scenario
+from avrd_common import constants as c
+from avrd_common import topics as tp
+from avrd_common.profile import PROFILE_DEFAULTS, PROFILES
+from avrd_common.wiring import Wiring
+
+
+def _wiring(**top) -> Wiring:
+    return Wiring.of(scenario.from_mapping({}, **top).as_dict())
+
+
+def test_phase2_disables_the_attitude_filter_through_the_wiring():
+    assert PROFILES == ("phase3", "phase2")
+    w2 = _wiring(profile="phase2")
+    assert w2 == Wiring(oracle=False, attitude_filter=False)
+    assert tp.ATTITUDE not in w2.nodes() and w2.vision_inputs() == {"truth"}
+    assert w2.guidance_inputs() == {"meas", "pos"} and tp.ATTITUDE_ESTIMATE not in w2.expected_graph()
+    w3 = _wiring(profile="phase3")
+    assert w3 == Wiring(oracle=False, attitude_filter=True)
+    assert w3.nodes() == [tp.SIM, tp.VISION, tp.POSITION, tp.ATTITUDE, tp.GUIDANCE]
+    assert w3.vision_inputs() == {"truth", "prior"} and w3.guidance_inputs() == {"meas", "pos", "att"}
+    oracle = _wiring(guidance_mode="oracle")
+    assert oracle.oracle and oracle.guidance_inputs() == {"truth"}
+    assert oracle.expected_graph()[tp.CYCLE_TRUTH] == (1, 3)  # vision, recorder and the oracle
+
+
+def test_an_explicit_setting_wins_over_the_profile():
+    w = Wiring.of(scenario.from_mapping({"estimation": {"attitude": {"enabled": True}}}, profile="phase2").as_dict())
+    assert w.attitude_filter
+    s = scenario.from_mapping({"chase": {"side_thrust_n": 80.0}}, profile="phase2")
+    assert s.chase.side_thrust_n == 80.0 and s.vision.camera == "line128"
+
+
+@pytest.mark.parametrize("profile, side", [("phase3", c.SIDE_THRUST_PHASE3), ("phase2", c.SIDE_THRUST_PHASE2)])
+def test_side_thrust_is_the_chases_and_flight_software_assumes_it(profile, side):
+    """The truth's side thrust comes from the profile; the filters' and guidance's vehicle model follow it."""
+    s = scenario.from_mapping({}, profile=profile)
+    assert s.chase.side_thrust_n == side
+    assert s.guidance.vehicle.side_thrust_n is None  # unset until assembled
+    a = scenario.assemble(s)
+    for vehicle in (a.guidance.vehicle, a.estimation.vehicle):
+        assert vehicle.resolved() and vehicle.side_thrust_n == side and vehicle.axial_thrust_n == c.AXIAL_THRUST
+        assert vehicle.initial_mass_kg == c.EMPTY_MASS + s.chase.fuel_kg
+        assert vehicle.layout().forces[1] == side
+    assert PROFILE_DEFAULTS["phase2"]["chase"]["side_thrust_n"] == c.SIDE_THRUST_PHASE2
