@@ -47,7 +47,7 @@ def test_the_common_package_imports_no_stage_package_and_no_ros():
 def test_vision_flight_software_never_sees_the_truth():
     truth_names = {"CycleInput", "FlashTruth", "ChaseTruth", "TargetTruth"}
     core = SRC / "avrd_vision" / "avrd_vision" / "core"
-    flight = [core / "measure.py", core / "centroid.py", core / "frames.py", core / "interpret.py",
+    flight = [core / "measure.py", core / "centroid.py", core / "frames.py",
               *sorted((core / "interpretation").glob("*.py"))]
     for path in flight:
         tree = ast.parse(path.read_text())

@@ -1,19 +1,9 @@
 """Monte-Carlo proof: both filters are consistent (NEES, NIS in their χ² bands), dead reckoning is honest."""
-import time
 
 import numpy as np
 import pytest
 
 from avrd_bringup.analysis.filter_check import chi2_band, run_filter_check, share_ci
-from avrd_common import constants as c
-from avrd_common import quaternion as qt
-from avrd_common.geometry import thruster_layout
-from avrd_common.noise_models import attitude_cov as atmcov
-from avrd_common.noise_models import position_cov as estcov
-from avrd_common.types import ImuSample, NavMeasurement, ThrusterCommand
-from avrd_estimation.config import AttitudeFilterConfig, PositionFilterConfig
-from avrd_estimation.core.attitude_filter import AttitudeFilterStage
-from avrd_estimation.core.position_filter import PositionFilterStage
 
 
 @pytest.fixture(scope="module")
@@ -81,31 +71,3 @@ def test_noise_free_truth_makes_the_report_q_conservative():
     r = run_filter_check(runs=10, seed=1, cycles=40, truth_process_noise=False)
     print(f"noise-free truth: att NEES {r['att_nees']:.2f}, band {r['att_nees_band']}")
     assert r["att_nees"] < r["att_nees_band"][0]
-
-
-def test_print_time_per_cycle():
-    """Update + propagation time per cycle of each filter (printed, not asserted)."""
-    layout = thruster_layout()
-    pf = PositionFilterStage(PositionFilterConfig(), layout, 2000.0, 0.1)
-    af = AttitudeFilterStage(AttitudeFilterConfig(), 0.1)
-    rng = np.random.default_rng(5)
-    n = 200
-    tp = ta = 0.0
-    for k in range(n):
-        t = 0.1 + k * c.CYCLE_DT
-        z = np.array([-300.0, 0.0, 0.0]) + rng.normal(size=3)
-        q = qt.from_ypr_deg(k * 0.5, 0.0, 0.0)
-        m = NavMeasurement(k, t, True, chase_position=z, position_cov=estcov(300.0, qt.IDENTITY),
-                           target_attitude=q, attitude_cov=atmcov(300.0), imu=ImuSample(t, qt.IDENTITY, np.zeros(3)))
-        d = np.zeros(14)
-        d[[0, 5, 9]] = rng.uniform(0.1, c.CYCLE_DT, 3)
-        cmd = ThrusterCommand(k, t + 0.6333, d)
-        s = time.perf_counter()
-        pf.update(m)
-        pf.propagate(cmd, t + c.CYCLE_DT)
-        tp += time.perf_counter() - s
-        s = time.perf_counter()
-        af.update(m)
-        af.propagate(cmd, t + c.CYCLE_DT)
-        ta += time.perf_counter() - s
-    print(f"\nposition filter: {1e3 * tp / n:.3f} ms per cycle; attitude filter: {1e3 * ta / n:.3f} ms per cycle")

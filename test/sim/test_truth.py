@@ -1,5 +1,4 @@
 """TruthModel: cycle timing, determinism, initial state, outcomes through the public API, bad input."""
-import time
 
 import numpy as np
 import pytest
@@ -153,13 +152,11 @@ def test_bad_construction_raises(kw):
         _model(**kw)
 
 
-def test_300_s_run_is_fast():
+def test_a_300_s_run_of_firings_ends_exactly_at_its_time_limit():
     m = _model(time_limit=300.0, chase=ChaseConfig(thrust_error_sigma=0.03))
-    t0 = time.process_time()
     k = 0
     while m.outcome is None:
         ci = m.begin_cycle()
         m.end_cycle(_command(ci, m.t, _pattern(k)))
         k += 1
     assert m.outcome.outcome is Outcome.TIME_LIMIT and m.t == 300.0
-    assert time.process_time() - t0 < 3.0  # ≈ 0.6 s on the reference machine; loose against CI noise

@@ -26,7 +26,6 @@ import pytest
 from avrd_common.geometry import Geometry
 from avrd_common.quaternion import dcm
 from avrd_vision.config import VisionConfig
-from avrd_vision.core import interpret as legacy
 from avrd_vision.core import interpretation
 from avrd_vision.core.camera import make_camera
 from avrd_vision.core.interpretation import Interpretation, atitud, interpret, p3p
@@ -78,10 +77,9 @@ def test_split_is_bit_identical(recorded: dict[str, np.ndarray], rerun: dict[str
     assert np.all(same), f"{field} differs in scenes {sorted(set(np.nonzero(~same)[0].tolist()))}"
 
 
-def test_compatibility_module_reexports_the_same_objects() -> None:
-    assert set(legacy.__all__) == set(OLD_PUBLIC_NAMES)
+def test_the_package_exports_every_public_name_of_the_old_module() -> None:
     for name in OLD_PUBLIC_NAMES:
-        assert getattr(legacy, name) is getattr(interpretation, name), name
+        assert hasattr(interpretation, name), name
 
 
 # --- the recording (run once, before the split; kept for the record, not called by the tests) -------------------
@@ -125,7 +123,7 @@ def make_scenes(seed: int = 502) -> dict[str, np.ndarray]:
     from scipy.spatial.transform import Rotation
     from test_interpret import AMBIGUOUS, NEAR_CRITICAL, PIXEL_M
 
-    from avrd_vision.core.interpret import image_check, interpret, p3p, predict
+    from avrd_vision.core.interpretation import image_check, interpret, p3p, predict
 
     geometry = Geometry()
     rng = np.random.default_rng(seed)
@@ -202,8 +200,8 @@ def run_scenes(scenes: dict[str, np.ndarray], interpret: Callable[..., Interpret
 
 
 def record_fixture(path: Path = FIXTURE) -> None:
-    """Write the fixture from the unsplit module (run once, before the split, with test/vision on sys.path)."""
-    from avrd_vision.core.interpret import atitud, interpret, p3p
+    """Write the fixture (it was run once, from the unsplit module, before the split; test/vision on sys.path)."""
+    from avrd_vision.core.interpretation import atitud, interpret, p3p
 
     scenes = make_scenes()
     np.savez_compressed(path, **scenes, **run_scenes(scenes, interpret, p3p, atitud))

@@ -1,7 +1,6 @@
-"""VisionStage: end-to-end accuracy, determinism, invalid cases, motion compensation, speed."""
+"""VisionStage: end-to-end accuracy, determinism, invalid cases, motion compensation, image cadence."""
 from __future__ import annotations
 
-import time
 from dataclasses import replace
 
 import numpy as np
@@ -143,18 +142,15 @@ def test_config_schema():
             build(VisionConfig, bad)
 
 
-def test_speed_one_cycle(geometry, config):
-    """Render + centroid + interpretation of one 4-frame 640×480 cycle (printed, not asserted)."""
+def test_most_random_views_are_measured_with_and_without_clutter(geometry, config):
+    """Render + centroid + interpretation of random 20–280 m views (the time per cycle is ./avrd bench's)."""
     rng = np.random.default_rng(5)
     cycles = [static_cycle(*random_scene(r, geometry, rng), "long") for r in rng.uniform(20, 280, 60)]
     for clutter in (False, True):
         pipe = VisionStage(replace(config, clutter=clutter), geometry, seed=5)
         for c in cycles[:5]:
             process(pipe, c)
-        t = time.perf_counter()
         n_valid = sum(process(pipe, c)[0].valid for c in cycles)
-        ms = (time.perf_counter() - t) / len(cycles) * 1e3
-        print(f"\nvision cycle (4 frames 640x480, clutter={clutter}): {ms:.2f} ms, {n_valid}/{len(cycles)} valid")
         assert n_valid > 0.8 * len(cycles)
 
 

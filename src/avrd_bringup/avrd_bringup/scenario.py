@@ -11,7 +11,7 @@ import copy
 import dataclasses
 import pathlib
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 import yaml
 
@@ -20,7 +20,7 @@ from avrd_common.profile import PROFILE_DEFAULTS
 from avrd_common.run_config import RunConfig
 from avrd_common.schema import ConfigError, build, set_dotted, to_dict
 from avrd_common.vehicle import VehicleModel
-from avrd_estimation.config import EstimationConfig
+from avrd_estimation.config import EstimationConfig, Vec6
 from avrd_guidance.config import GuidanceConfig
 from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig
 from avrd_vision.config import VisionConfig
@@ -80,9 +80,9 @@ def assemble(s: Scenario) -> Scenario:
         ch = s.chase
         pos = dataclasses.replace(
             pos,
-            initial_state=tuple(ch.initial_position_m) + tuple(ch.initial_velocity_mps),
-            initial_cov_diag=tuple(max(v * v, 1e-6)
-                                   for v in ch.initial_position_sigma_m + ch.initial_velocity_sigma_mps),
+            initial_state=cast(Vec6, tuple(ch.initial_position_m) + tuple(ch.initial_velocity_mps)),  # 3 + 3
+            initial_cov_diag=cast(Vec6, tuple(max(v * v, 1e-6)
+                                              for v in ch.initial_position_sigma_m + ch.initial_velocity_sigma_mps)),
         )
     est = dataclasses.replace(est, position=pos, vehicle=_vehicle_from_chase(est.vehicle, s.chase))
     gd = dataclasses.replace(gd, vehicle=_vehicle_from_chase(gd.vehicle, s.chase))

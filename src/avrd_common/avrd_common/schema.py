@@ -18,7 +18,12 @@ import math
 import types
 import typing
 from collections.abc import Mapping
-from typing import Any, Literal, TypeVar, get_args, get_origin, get_type_hints
+from typing import TYPE_CHECKING, Any, Literal, TypeVar, cast, get_args, get_origin, get_type_hints
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from _typeshed import DataclassInstance
 
 T = TypeVar("T")
 
@@ -55,7 +60,7 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, Mapping):
             raise ConfigError(path, f"expected a mapping, got {type(value).__name__} {value!r}")
-        return build(tp, value, path)
+        return build(cast("type[DataclassInstance]", tp), value, path)  # a dataclass type, not an instance
     if origin is Literal:
         choices = get_args(tp)
         if value not in choices:
@@ -111,7 +116,7 @@ def build(cls: type[T], data: Mapping[str, Any] | None, path: str = "") -> T:
     """Validate ``data`` against dataclass ``cls`` (missing keys take their defaults)."""
     data = dict(data or {})
     hints = get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    fields = {f.name: f for f in dataclasses.fields(cast("type[DataclassInstance]", cls)) if f.init}
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise ConfigError(_join(path, unknown[0]), f"unknown key (known: {', '.join(sorted(fields))})")
@@ -160,8 +165,10 @@ def field_docs(cls: type) -> list[tuple[str, str, Any]]:
     for f in dataclasses.fields(cls):
         tp = hints[f.name]
         if dataclasses.is_dataclass(tp):
-            rows += [(f"{f.name}.{n}", d, v) for n, d, v in field_docs(tp)]
+            rows += [(f"{f.name}.{n}", d, v) for n, d, v in field_docs(cast(type, tp))]  # a type hint: a class
         else:
-            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+            # no default: the field has a default_factory (every section field has one or the other)
+            default = (f.default if f.default is not dataclasses.MISSING
+                       else cast("Callable[[], Any]", f.default_factory)())
             rows.append((f.name, f.metadata.get("doc", ""), to_dict(default)))
     return rows

@@ -15,7 +15,7 @@ For each range and trial (choices, the report does not say how its table was mad
   the 0.1 s of flashes (so the motion compensation sees no drift);
 * a fresh :class:`~avrd_vision.core.pipeline.VisionStage` per trial, given as prior attitude the truth rotated by
   a random error of ``prior_sigma_deg`` per axis: this stands for the attitude filter's estimate, which in closed
-  loop resolves the 3-point pose ambiguity (core.interpret). With ``prior_sigma_deg=None`` there is no
+  loop resolves the 3-point pose ambiguity (avrd_vision.core.interpretation). With ``prior_sigma_deg=None`` there is no
   prior and the most-frontal rule chooses, as for a first measurement: with the project's lamp layout it
   picks a wrong solution in about 20-25 % of these random views, and those gross errors (tens of
   degrees, ~1 m) then dominate the attitude and position RMS. "gross_fraction" (an extra key) counts valid trials with

@@ -20,6 +20,7 @@ Choices (the seed has no MODGOL body):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -48,7 +49,7 @@ def closest_interior_approach(start: np.ndarray, goal: np.ndarray, center: np.nd
 def _plane_basis(u: np.ndarray, toward: np.ndarray) -> np.ndarray:
     """Unit w ⟂ u in the plane of u and ``toward``, pointing toward it (deterministic when degenerate)."""
     w = toward - (toward @ u) * u
-    if np.linalg.norm(w) < 1e-9 * max(1.0, np.linalg.norm(toward)):
+    if np.linalg.norm(w) < 1e-9 * max(1.0, cast(float, np.linalg.norm(toward))):
         axis = np.eye(3)[int(np.argmin(np.abs(u)))]
         w = axis - (axis @ u) * u
     return w / np.linalg.norm(w)

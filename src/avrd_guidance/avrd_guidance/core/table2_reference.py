@@ -25,6 +25,7 @@ base-3 number 9(fx+1) + 3(fy+1) + (fz+1) with the null case removed, 1-based.
 from __future__ import annotations
 
 from itertools import product
+from typing import cast
 
 import numpy as np
 
@@ -34,7 +35,8 @@ from .channels import ROLL_MINUS, ROLL_PLUS, X_MINUS, X_PLUS, Y_YAW, Z_PITCH
 
 Ternary = tuple[int, int, int]
 
-FORCE_CASES: tuple[Ternary, ...] = tuple(c for c in product((-1, 0, 1), repeat=3) if c != (0, 0, 0))
+FORCE_CASES: tuple[Ternary, ...] = cast("tuple[Ternary, ...]",  # product(..., repeat=3) yields 3-tuples
+                                        tuple(c for c in product((-1, 0, 1), repeat=3) if c != (0, 0, 0)))
 """The 26 non-null ternary force requests in TABLE2 order (see :func:`force_case_index`)."""
 
 

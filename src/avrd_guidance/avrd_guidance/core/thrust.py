@@ -28,7 +28,7 @@ import numpy as np
 
 from avrd_common import quaternion as qt
 from avrd_common.geometry import Geometry, ThrusterLayout
-from avrd_common.types import GuidanceStatus, ThrusterCommand
+from avrd_common.types import GuidanceStatus, Lens, ThrusterCommand
 
 from ..config import GuidanceConfig
 from .allocate import impulse_durations
@@ -131,6 +131,6 @@ def unseen_dv(
     return np.asarray(a_c, dtype=float).T @ (layout.force_matrix @ on) / mass
 
 
-def lens_for_range(range_m: float, config: GuidanceConfig) -> str:
+def lens_for_range(range_m: float, config: GuidanceConfig) -> Lens:
     """DOCK's lens switch: "long" beyond ``lens_switch_range_m`` of (estimated) range, "short" inside."""
     return "long" if range_m > config.lens_switch_range_m else "short"

@@ -21,6 +21,7 @@ chase +x and target −x (what Table IV-2 reports at docking).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,8 +49,8 @@ class DockingMetrics:
 
 
 def docking_metrics(chase_position: ArrayLike, chase_velocity: ArrayLike, chase_attitude: ArrayLike,
-                    chase_rate_body: ArrayLike, target_attitude: ArrayLike, target_rate_body: ArrayLike,
-                    geometry: Geometry) -> DockingMetrics:
+                    chase_rate_body: NDArray[np.floating] | Sequence[float], target_attitude: ArrayLike,
+                    target_rate_body: NDArray[np.floating] | Sequence[float], geometry: Geometry) -> DockingMetrics:
     """Tip distance, closing speed, lateral miss and misalignment (all primary frame, target at the origin)."""
     a_c, a_t = qt.dcm(chase_attitude), qt.dcm(target_attitude)
     hdc, hdt = np.asarray(geometry.chase_docking_tip, float), np.asarray(geometry.target_docking_tip, float)

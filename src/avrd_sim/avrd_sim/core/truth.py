@@ -28,6 +28,7 @@ commanded on while the tank is empty ends the run as ``fuel_exhausted``.
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 
@@ -37,7 +38,7 @@ from avrd_common.constants import N_THRUSTERS
 from avrd_common.geometry import Geometry, ThrusterLayout
 from avrd_common.outcomes import Outcome
 from avrd_common.types import ChaseTruth, CycleInput, EndState, FlashTruth, Lens, TargetTruth, ThrusterCommand
-from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig
+from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig, Vec3
 
 from . import chase as ch
 from .imu import imu_sample
@@ -84,8 +85,8 @@ class TruthModel:
         self._rng_imu = np.random.default_rng(s_imu)
 
         tt = initial_target_state(target)
-        self._target_inertia = tuple(float(v) for v in target.inertia_diag)
-        self._target_L = tuple(float(v) for v in tt.angular_momentum)
+        self._target_inertia = cast(Vec3, tuple(float(v) for v in target.inertia_diag))
+        self._target_L = cast(Vec3, tuple(float(v) for v in tt.angular_momentum))  # a 3-vector
 
         pos = self._rng_init.normal(chase.initial_position_m, chase.initial_position_sigma_m)
         vel = self._rng_init.normal(chase.initial_velocity_mps, chase.initial_velocity_sigma_mps)

@@ -69,7 +69,8 @@ def _tophat(img: np.ndarray, k: int) -> np.ndarray:
     h, w = img.shape
     step = max(min(h, w) // 32, 1)
     background = int(np.bincount(img[::step, ::step].ravel(), minlength=256).argmax())
-    points = cv2.findNonZero(cv2.absdiff(img, background))
+    # OpenCV takes a Python scalar as src2 (a per-channel Scalar); its stubs accept only arrays
+    points = cv2.findNonZero(cv2.absdiff(img, background))  # type: ignore[call-overload]
     if points is None:
         return np.zeros_like(img)
     x, y, bw, bh = cv2.boundingRect(points)

@@ -5,7 +5,7 @@ commanded, the IMU sample) and the attitude prior, never the truth:
 
 1. a centroid per frame (:func:`.centroid.find_centroid`; the flash order FLASH_SEQUENCE names the lamp);
 2. motion compensation with the twice-imaged centre lamp (:func:`.centroid.compensate_motion`);
-3. ATITUD + MPROVE with the P3P starts and the choice among solutions (:mod:`.interpret`);
+3. ATITUD + MPROVE with the P3P starts and the choice among solutions (:mod:`.interpretation`);
 4. the measurement covariances of eq [19]-[20], [30]-[33] (:mod:`avrd_common.noise_models`).
 
 Any of the four flashes without a valid centroid makes the measurement invalid (the filters dead-reckon, as
@@ -25,7 +25,7 @@ from ..config import VisionConfig
 from .camera import Camera, make_camera
 from .centroid import compensate_motion, find_centroid
 from .frames import Frames
-from .interpret import interpret
+from .interpretation import interpret
 
 
 def _finite(*arrays: object) -> bool:

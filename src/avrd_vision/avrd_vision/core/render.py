@@ -45,7 +45,7 @@ class RenderInfo:
 def make_texture(camera: Camera, config: VisionConfig, rng: np.random.Generator) -> np.ndarray:
     """Silhouette image (uint8): ``background + clutter_level`` plus a smooth random texture, full frame."""
     coarse = rng.standard_normal((max(camera.height_px // 16, 2), max(camera.width_px // 16, 2)))
-    smooth = cv2.resize(coarse, (camera.width_px, camera.height_px), interpolation=cv2.INTER_CUBIC)
+    smooth: np.ndarray = cv2.resize(coarse, (camera.width_px, camera.height_px), interpolation=cv2.INTER_CUBIC)
     smooth /= max(float(np.abs(smooth).max()), 1e-12)
     img = config.background_dn + config.clutter_level_dn + config.clutter_texture_dn * smooth
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
@@ -82,12 +82,12 @@ def render_flash(
     """
     h, w = camera.height_px, camera.width_px
     bg = float(np.clip(np.rint(config.background_dn), 0, 255))
-    image = np.full((h, w), bg, dtype=np.uint8)
+    image: np.ndarray = np.full((h, w), bg, dtype=np.uint8)
     if texture is not None:
         poly = silhouette_polygon(flash, geometry, camera)
         if poly is not None:
             hull = cv2.convexHull(np.rint(poly * 16).astype(np.int32))
-            mask = np.zeros((h, w), dtype=np.uint8)
+            mask: np.ndarray = np.zeros((h, w), dtype=np.uint8)
             cv2.fillConvexPoly(mask, hull, 255, lineType=cv2.LINE_AA, shift=4)
             # the optics blur the outline too (same PSF): a soft edge leaves no staircase for the top-hat
             mask = cv2.GaussianBlur(mask, (0, 0), config.psf_sigma_px)

@@ -9,6 +9,8 @@ nearly at the camera is taken (the aid is normally viewed nearly face-on) (docs/
 """
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from avrd_common.geometry import Geometry
@@ -37,11 +39,13 @@ def choose(
     The result's ``candidates`` is set to len(good); an ambiguous choice is returned invalid, with the
     nearest solution's pose.
     """
+    # every solution in ``good`` is an MPROVE result, which always carries a pose (hence the casts)
     if prior_attitude is not None:
-        dist = [angle_between_deg(prior_attitude, g.target_attitude) for g in good]
+        dist = [angle_between_deg(prior_attitude, cast(np.ndarray, g.target_attitude)) for g in good]
         best = good[int(np.argmin(dist))]
         rivals = [d for g, d in zip(good, dist, strict=True) if g is not best and d - min(dist) < ambiguity_margin_deg
-                  and angle_between_deg(g.target_attitude, best.target_attitude) >= AMBIGUITY_SEPARATION_DEG]
+                  and angle_between_deg(cast(np.ndarray, g.target_attitude),
+                                        cast(np.ndarray, best.target_attitude)) >= AMBIGUITY_SEPARATION_DEG]
         if rivals:
             return Interpretation(
                 False, f"ambiguous pose: solutions {min(dist):.1f}° and {min(rivals):.1f}° from the prior attitude",
@@ -49,7 +53,8 @@ def choose(
             )
     else:
         def frontal(g: Interpretation) -> float:
-            return float(np.mean(facing_cosines(g.chase_position, g.target_attitude, a_c, geometry)))
+            return float(np.mean(facing_cosines(cast(np.ndarray, g.chase_position), cast(np.ndarray, g.target_attitude),
+                                                a_c, geometry)))
 
         best = max(good, key=frontal)
     best.candidates = len(good)

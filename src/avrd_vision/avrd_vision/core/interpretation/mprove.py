@@ -71,6 +71,8 @@ def mprove(
         hmat = jacobian(r, q, a_c, geometry, focal_m) / pixel_m
         if not np.all(np.isfinite(hmat)):
             return Interpretation(False, "singular H (degenerate view)", x, q, residual, done)
+        hth: np.ndarray | None
+        hg: np.ndarray | None
         hth = hg = None
         for _ in range(MAX_DAMPING_TRIES):
             try:
@@ -79,6 +81,7 @@ def mprove(
                 else:
                     if hth is None:
                         hth, hg = hmat.T @ hmat, hmat.T @ f
+                    assert hg is not None  # set together with hth
                     dx = np.linalg.solve(hth + lam * np.diag(np.diag(hth)), hg)
             except np.linalg.LinAlgError:
                 dx = np.full(6, np.nan)

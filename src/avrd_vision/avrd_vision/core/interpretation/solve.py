@@ -16,6 +16,8 @@ seen) are dropped, and two starts that reach the same solution count once; among
 """
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from avrd_common.geometry import Geometry
@@ -71,8 +73,11 @@ def interpret(
         if not weak:
             return Interpretation(False, reason)
         starts = [(s, passes) for s in weak]
-        pos_prior = position_for_attitude(uv, q_c, prior_attitude, geometry, focal_m) if prior_ok else None
+        # prior_ok implies prior_attitude is not None
+        pos_prior = (position_for_attitude(uv, q_c, cast(np.ndarray, prior_attitude), geometry, focal_m)
+                     if prior_ok else None)
         if pos_prior is not None:
+            assert prior_attitude is not None  # pos_prior is only computed when prior_ok
             starts.append(((pos_prior, canonical(prior_attitude)), passes))
     good: list[Interpretation] = []
     failures: list[str] = []
@@ -85,11 +90,12 @@ def interpret(
         if not res.valid:
             failures.append(res.reason)
             continue
+        assert res.chase_position is not None and res.target_attitude is not None  # MPROVE always returns a pose
         if np.min(facing_cosines(res.chase_position, res.target_attitude, a_c, geometry)) < cos_lim - FACING_SLACK:
             failures.append("solution has the aid facing away")
             continue
         same = [i for i, g in enumerate(good)
-                if angle_between_deg(g.target_attitude, res.target_attitude) < SAME_SOLUTION_DEG]
+                if angle_between_deg(cast(np.ndarray, g.target_attitude), res.target_attitude) < SAME_SOLUTION_DEG]
         if same:
             if res.residual_px < good[same[0]].residual_px:
                 good[same[0]] = res
