@@ -9,6 +9,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/avrd_ros"]),
         ("share/avrd_ros", ["package.xml"]),
+        ("share/avrd_ros/config", ["config/fastdds_localhost.xml"]),  # the loopback-only DDS profile (avrd_ros.dds)
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -1,4 +1,4 @@
-"""A small Table IV-1 run: structure, and the broadcast camera beating the 128-line camera at 100 m."""
+"""A small Table IV-1 run: structure, the paper sensor model near the paper, and the ideal camera below it."""
 from __future__ import annotations
 
 import math
@@ -12,7 +12,9 @@ KEYS = {"range_m", "x_sigma_m", "yz_sigma_m", "attitude_sigma_deg", "valid_fract
 
 
 def test_small_run_structure_and_profiles():
-    rows = {cam: measure_errors(cam, trials=25, seed=1, ranges=(25, 100)) for cam in ("broadcast", "line128")}
+    """The ideal (modern) sensor: the broadcast camera beats the 128-line one at 100 m, and both beat the paper."""
+    rows = {cam: measure_errors(cam, trials=25, seed=1, ranges=(25, 100), sensor="modern")
+            for cam in ("broadcast", "line128")}
     for cam_rows in rows.values():
         assert [r["range_m"] for r in cam_rows] == [25.0, 100.0]
         for r in cam_rows:
@@ -23,9 +25,18 @@ def test_small_run_structure_and_profiles():
     b100, l100 = rows["broadcast"][1], rows["line128"][1]
     assert b100["x_sigma_m"] < l100["x_sigma_m"]
     assert b100["yz_sigma_m"] < l100["yz_sigma_m"]
-    for r in rows["broadcast"]:  # the Phase 3 camera at or below the paper
+    for r in rows["broadcast"]:  # an ideal camera at or below the paper's
         assert r["x_sigma_m"] <= r["paper_x_sigma_m"]
         assert r["yz_sigma_m"] <= r["paper_yz_sigma_m"]
+
+
+def test_the_paper_sensor_model_lands_near_table_iv_1():
+    """The calibrated paper model (the default) within a factor 1.6 of every Table IV-1 entry at 25 trials
+    (the 300-trial calibration report, docs/results/sensor-models/fit.md, is the tight check)."""
+    for r in measure_errors("broadcast", trials=25, seed=2, ranges=(10, 50)):
+        for key in ("x_sigma_m", "yz_sigma_m", "attitude_sigma_deg"):
+            ratio = r[key] / r[f"paper_{key}"]
+            assert 1 / 1.6 < ratio < 1.6, (r["range_m"], key, ratio)
 
 
 def test_bad_arguments():

@@ -2,8 +2,8 @@
 from __future__ import annotations
 
 import argparse
-import glob
 import json
+import pathlib
 import shlex
 import tempfile
 
@@ -197,20 +197,31 @@ def test_main_prints_the_summary_and_one_json_object_last(tmp_path, scheduler, c
     assert campaign.main(bad) == 2 and "axes" in capsys.readouterr().err
 
 
+def _worker_scratch(scheduler: str) -> set[str]:
+    """Every ``avrd-*`` entry in the temporary directories of the cluster's workers (where a graph run's scratch
+    bag goes): the workers' own, not this process's, and not the shared /tmp (issue 12 §5)."""
+    from distributed import Client
+
+    with Client(scheduler, set_as_default=False) as client:
+        tmpdirs = set(client.run(tempfile.gettempdir).values())
+    return {str(p) for d in tmpdirs for p in pathlib.Path(d).glob("avrd-*")}
+
+
 @pytest.mark.ros
 def test_graph_engine_runs_the_ros_graph_and_matches_the_pure_pipeline(tmp_path, scheduler):
     from avrd_bringup import campaign, pipeline, scenario
     from avrd_bringup import trajectory as tj
 
     out = tmp_path / "g"
+    before = _worker_scratch(scheduler)
     r = campaign.run_campaign(["phase3"], [1000], ["pitch"], 2, out, scheduler=scheduler, time_limit_s=25.0,
                               engine="graph", progress=False)
     rows = _lines(out)
     assert r["status"]["ok"] == 2, rows
     assert not (out / "bags").exists()
+    assert _worker_scratch(scheduler) == before, "each run's scratch bag is deleted after extraction"
     for row in rows:
         assert row["outcome"] == "time_limit" and row["engine"] == "graph"
-        assert not glob.glob(f"{tempfile.gettempdir()}/avrd-{row['run_id']}-*"), "bag deleted after extraction"
         graph = tj.load(out / row["trajectory"])
         sc = scenario.load("nominal", ["target.tumble_axis=pitch", "target.tumble_rate_deg_h=1000",
                                        "run.time_limit_s=25"], seed=row["seed"], profile="phase3")

@@ -88,7 +88,7 @@ def _fake_bag(n_cycles: int, final_t: float, outcome: str, state: str = "finishe
         q = NS(x=0.0, y=0.0, z=0.0, w=1.0)
         chase.append((0, NS(cycle=k, header=NS(stamp=_stamp(te)), position=v3, velocity=v3, attitude=q,
                             mass=100.0 - k)))
-        target.append((0, NS(cycle=k, attitude=q)))
+        target.append((0, NS(cycle=k, attitude=q, angular_momentum=NS(x=0.0, y=1.0, z=0.0))))
         status.append((0, NS(state="running", outcome="", sim_time=te + 19 / 30)))
     status.append((0, NS(state=state, outcome=outcome, sim_time=final_t)))
     return {tp.CHASE_TRUTH: chase, tp.TARGET_TRUTH: target, tp.RUN_STATUS: status}

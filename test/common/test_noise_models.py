@@ -40,3 +40,43 @@ def test_position_cov_rotated_into_primary():
     np.testing.assert_allclose(np.linalg.eigvalsh(r), sorted([v1, v2, v2]))
     np.testing.assert_allclose(r, r.T)
     assert not np.allclose(r, np.diag(np.diag(r)))  # correlated in the primary frame
+
+
+def test_the_attitude_v_reading_and_the_named_models():
+    """v on the error quaternion (ATMCOV as listed) or read as the angle's variance: a factor 4 on R, and the
+    rotation variance (what the pose prior adds) is 4× the quaternion component's in both."""
+    from avrd_common.noise_models import NOISE_MODELS, noise_model
+
+    listed, angle = noise_model("paper"), noise_model("paper_angle")
+    v = listed.curves("long").attitude_variance(50.0)
+    assert listed.attitude_cov(50.0, "long")[0, 0] == pytest.approx(v)
+    assert angle.attitude_cov(50.0, "long")[0, 0] == pytest.approx(v / 4)
+    assert angle.rotation_variance(50.0, "long") == pytest.approx(v) == listed.rotation_variance(50.0, "long") / 4
+    assert set(NOISE_MODELS) == {"paper", "paper_angle", "table", "modern"}
+    with pytest.raises(ValueError, match="known"):
+        noise_model("hdtv")
+
+
+def test_the_table_model_is_table_iv_1_at_its_ranges_and_log_log_between():
+    from avrd_common.noise_models import TABLE_IV_1, noise_model
+
+    table = noise_model("table")
+    for r, (x, yz, att) in TABLE_IV_1.items():
+        v1, v2 = table.curves("short").position_variances(r)
+        assert (v1, v2) == pytest.approx((x * x, yz * yz))
+        assert np.degrees(np.sqrt(table.rotation_variance(r, "long"))) == pytest.approx(att)
+    mid = np.sqrt(table.curves("long").position_variances(np.sqrt(100.0 * 286.0))[0])
+    assert mid == pytest.approx(np.sqrt(9.80 * 117.0))  # geometric mean of the neighbours
+    assert table.curves("long").position_variances(1000.0) == table.curves("long").position_variances(286.0)
+
+
+def test_the_modern_model_carries_its_fitted_centroid_noise():
+    from avrd_common.noise_models import CentroidNoise, noise_model
+
+    m = noise_model("modern")
+    for lens in ("long", "short"):
+        c = m.centroid(lens)
+        assert isinstance(c, CentroidNoise) and len(c.ranges_m) >= 2
+        assert all(0.005 < s < 0.5 for s in c.sigma_px)
+    c = CentroidNoise((10.0, 100.0), (0.1, 0.2))
+    assert c.at(1.0) == 0.1 and c.at(1e4) == 0.2 and c.at(np.sqrt(1000.0)) == pytest.approx(0.15)

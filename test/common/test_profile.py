@@ -13,18 +13,38 @@ def _wiring(**top) -> Wiring:
 
 
 def test_phase2_disables_the_attitude_filter_through_the_wiring():
-    assert PROFILES == ("phase3", "phase2")
+    assert PROFILES == ("phase3", "phase2", "modern")
     w2 = _wiring(profile="phase2")
     assert w2 == Wiring(oracle=False, attitude_filter=False)
-    assert tp.ATTITUDE not in w2.nodes() and w2.vision_inputs() == {"truth"}
+    assert tp.ATTITUDE not in w2.nodes() and w2.vision_inputs() == {"truth", "pos_prior"}
     assert w2.guidance_inputs() == {"meas", "pos"} and tp.ATTITUDE_ESTIMATE not in w2.expected_graph()
     w3 = _wiring(profile="phase3")
     assert w3 == Wiring(oracle=False, attitude_filter=True)
     assert w3.nodes() == [tp.SIM, tp.VISION, tp.POSITION, tp.ATTITUDE, tp.GUIDANCE]
-    assert w3.vision_inputs() == {"truth", "prior"} and w3.guidance_inputs() == {"meas", "pos", "att"}
+    assert w3.vision_inputs() == {"truth", "pos_prior", "prior"} and w3.guidance_inputs() == {"meas", "pos", "att"}
     oracle = _wiring(guidance_mode="oracle")
     assert oracle.oracle and oracle.guidance_inputs() == {"truth"}
     assert oracle.expected_graph()[tp.CYCLE_TRUTH] == (1, 3)  # vision, recorder and the oracle
+
+
+def test_modern_is_phase3_guidance_with_the_named_improvements():
+    """The modern profile flies the Phase 3 guidance law and switches each improvement on by name (so each can be
+    switched back alone)."""
+    from avrd_common.profile import guidance_system
+    from avrd_guidance.stage import make_guidance
+
+    m = scenario.from_mapping({}, profile="modern")
+    assembled = scenario.assemble(m)
+    assert guidance_system("modern") == "phase3"
+    assert make_guidance(assembled.guidance, "paper", "modern").profile == "phase3"
+    assert (m.vision.sensor_model, m.vision.reported_noise, m.vision.motion_model) == ("modern", "geometric",
+                                                                                       "predicted")
+    assert m.estimation.attitude.q_diag[0] < scenario.from_mapping({}).estimation.attitude.q_diag[0]
+    assert _wiring(profile="modern") == Wiring(oracle=False, attitude_filter=True)
+    back = scenario.from_mapping({"vision": {"motion_model": "centre_lamp"}}, profile="modern")
+    assert back.vision.motion_model == "centre_lamp" and back.vision.sensor_model == "modern"
+    with pytest.raises(ValueError):
+        guidance_system("phase4")
 
 
 def test_an_explicit_setting_wins_over_the_profile():

@@ -39,7 +39,7 @@ def test_first_update_with_uninformative_prior_takes_the_measurement():
     f = AttitudeFilterStage(AttitudeFilterConfig(), T0)
     q_m = qt.from_ypr_deg(0.0, 90.0, 0.0)
     est = f.update(_meas(T0, q_m))
-    assert est.measurement_used and est.valid
+    assert est.measurement_used and not est.valid  # one update is not yet "converged" (valid_after_updates)
     assert qt.angle_between_deg(est.state[:4], q_m) < 0.2
     assert abs(np.linalg.norm(est.state[:4]) - 1.0) < 1e-12
     e, p6 = attitude_error(est.state, est.cov, q_m, np.zeros(3))
@@ -108,13 +108,34 @@ def test_filter_tracks_a_tumbling_target_and_learns_L():
     assert e @ np.linalg.solve(p6, e) < 30.0  # within a χ²₆ tail
 
 
+def test_valid_means_converged_and_stays_while_dead_reckoning_is_short():
+    """Valid after ``valid_after_updates`` used measurements; a short dead-reckoning leg keeps it."""
+    cfg = AttitudeFilterConfig()
+    f = AttitudeFilterStage(cfg, T0)
+    t = T0
+    for k in range(cfg.valid_after_updates):
+        est = f.update(_meas(t, qt.IDENTITY, cycle=k))
+        assert est.measurement_used and est.valid == (k + 1 >= cfg.valid_after_updates)
+        f.propagate(_cmd(t + 0.6), t + c.CYCLE_DT)
+        t += c.CYCLE_DT
+    est = f.update(NavMeasurement(cycle=cfg.valid_after_updates, t=t, valid=False, reason="aid out of view"))
+    assert not est.measurement_used and est.valid and "dead reckoning" in est.reason
+
+
+def test_a_never_updated_filter_is_not_valid():
+    f = AttitudeFilterStage(AttitudeFilterConfig(), T0)
+    f.start(T0)
+    est = f.update(NavMeasurement(cycle=0, t=T0, valid=False, reason="lamp 1 dead"))
+    assert not est.valid and not est.measurement_used
+
+
 def test_dead_reckoning_propagates_and_grows_the_covariance():
     f = AttitudeFilterStage(AttitudeFilterConfig(), T0)
     f.update(_meas(T0, qt.IDENTITY))
     f.propagate(_cmd(T0 + 0.6), T0 + c.CYCLE_DT)
     tr0 = np.trace(f.cov)
     est = f.update(NavMeasurement(cycle=1, t=T0 + c.CYCLE_DT, valid=False, reason="aid out of view"))
-    assert not est.measurement_used and est.valid and "dead reckoning" in est.reason
+    assert not est.measurement_used and not est.valid and "dead reckoning" in est.reason  # never converged
     assert est.rejected_total == 0
     f.propagate(_cmd(T0 + c.CYCLE_DT + 0.6), T0 + 2 * c.CYCLE_DT)
     assert np.trace(f.cov) > tr0

@@ -54,7 +54,8 @@ def test_first_measurement_starts_the_filter_at_its_epoch(make):
         f.epoch  # noqa: B018 - no epoch before the first measurement
     x0, p0 = f.state, f.cov
     est = f.step(FilterInput(_meas(0), _cmd(0)))  # a command with the first measurement is not propagated
-    assert f.epoch == est.t == T_FIRST and est.cycle == 0 and est.measurement_used and est.valid
+    assert f.epoch == est.t == T_FIRST and est.cycle == 0 and est.measurement_used
+    assert est.valid == isinstance(f, PositionFilterStage)  # the attitude filter is valid once converged
     twin = make()
     twin.start(T_FIRST)
     assert np.array_equal(twin.state, x0) and np.array_equal(twin.cov, p0)  # start() leaves the state alone

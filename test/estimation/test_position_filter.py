@@ -99,7 +99,41 @@ def test_thrust_is_rotated_by_the_imu_attitude_and_uses_mass():
     dp = f.cov - p_before
     dq = NO_GG.q_velocity_m2s2 * 1.0
     assert math.isclose(dp[4, 4] - dq, (0.03 * 360.0 * 0.5 / 2000.0) ** 2, rel_tol=1e-3)
+    # across it: the chase attitude's uncertainty at mid-firing, σ_θ² = σ_q² + (σ_ω τ)² (rotation-aware PROPES)
+    tau = DELAY + 0.25
+    s_th2 = math.radians(NO_GG.imu_attitude_sigma_deg) ** 2 + (math.radians(NO_GG.imu_rate_sigma_deg_s) * tau) ** 2
+    for axis in (3, 5):
+        assert math.isclose(dp[axis, axis] - dq, (360.0 * 0.5 / 2000.0) ** 2 * s_th2, rel_tol=1e-2)
+
+
+def test_the_one_attitude_model_adds_nothing_across_the_thrust():
+    """``rotation_aware: false`` (the listing's PROPES): no cross-axis term without a misalignment."""
+    cfg = dataclasses.replace(NO_GG, rotation_aware=False, initial_state=(-100.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+    f = PositionFilterStage(cfg, LAYOUT, 2000.0, T0)
+    f.update(_meas(T0, (-100.0, 0.0, 0.0), valid=False, q=qt.from_ypr_deg(90.0, 0.0, 0.0)))
+    p_before = f.cov
+    f.propagate(_cmd(T0 + DELAY, {0: 0.5}), T0 + c.CYCLE_DT)
+    dp, dq = f.cov - p_before, NO_GG.q_velocity_m2s2
     assert abs(dp[3, 3] - dq) < 1e-12 and abs(dp[5, 5] - dq) < 1e-12
+
+
+def test_a_rotating_chase_turns_its_thrust_through_the_firing():
+    """IMU rate about z: the velocity increment is the thrust integrated along the turning body x, not the
+    start attitude's (what the one-attitude model would give)."""
+    rate = math.radians(2.0)  # 2 deg/s, as close in
+    imu = ImuSample(t=T0, attitude=np.asarray(qt.IDENTITY, float), rate_body=np.array([0.0, 0.0, rate]))
+    out = {}
+    for aware in (True, False):
+        cfg = dataclasses.replace(NO_GG, rotation_aware=aware, initial_state=(-100.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+        f = PositionFilterStage(cfg, LAYOUT, 2000.0, T0)
+        f.update(NavMeasurement(cycle=0, t=T0, valid=False, imu=imu))
+        f.propagate(_cmd(T0 + DELAY, {0: 0.5}), T0 + c.CYCLE_DT)
+        out[aware] = f.state[3:].copy()
+    a0, a1 = rate * DELAY, rate * (DELAY + 0.5)  # body x angle at the start and end of the burn
+    dv = np.linalg.norm(out[False])
+    expected = dv * np.array([np.sin(a1) - np.sin(a0), np.cos(a0) - np.cos(a1), 0.0]) / (a1 - a0)
+    assert np.allclose(out[True], expected, rtol=1e-3, atol=1e-7)
+    assert out[False][1] == pytest.approx(0.0, abs=1e-12)
 
 
 def test_a_firing_straddling_two_intervals_is_integrated_and_correlated():

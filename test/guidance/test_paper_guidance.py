@@ -49,7 +49,7 @@ def test_answers_with_status_and_lens():
     assert near.lens == "short"
 
 
-DAMAGES = ["nan_state", "nan_cov", "non_pd_cov", "asym_cov", "no_att", "bad_att_cov", "no_imu"]
+DAMAGES = ["nan_state", "nan_cov", "non_pd_cov", "asym_cov", "no_imu"]
 
 
 @pytest.mark.parametrize("damage", DAMAGES)
@@ -63,10 +63,6 @@ def test_bad_input_holds(damage):
         p.cov[1, 1] = -1.0
     elif damage == "asym_cov":
         p.cov[0, 1] = 0.5
-    elif damage == "no_att":
-        a = None
-    elif damage == "bad_att_cov":
-        a.cov = np.zeros((7, 7))
     elif damage == "no_imu":
         m.imu = None
     cmd, status = _step(_guidance(), p, a, m)
@@ -79,6 +75,27 @@ def test_invalid_measurement_still_answers_phase3():
     m.target_attitude[:] = np.nan
     cmd, status = _step(_guidance(), p, a, m)
     assert cmd.hold_reason == "" and cmd.durations.any() and status.measurement_valid is False
+
+
+UNKNOWN_ATTITUDE = ["no_att", "bad_att_cov", "not_converged", "nan_att"]
+
+
+@pytest.mark.parametrize("damage", UNKNOWN_ATTITUDE)
+def test_an_unknown_target_attitude_acquires_and_never_closes(damage):
+    """No usable attitude estimate: guidance never plans on it; it acquires (standoff, camera on the target)."""
+    p, a, m = _inputs(pos=(-40.0, 1.0, 0.5))
+    if damage == "no_att":
+        a = None
+    elif damage == "bad_att_cov":
+        a.cov = np.zeros((7, 7))
+    elif damage == "not_converged":
+        a.valid, a.reason = False, "not converged"
+    else:
+        a.state[0] = np.nan
+    cmd, status = _step(_guidance(), p, a, m)
+    assert status.mode == cmd.mode == "acquire" and status.hold_reason  # why it cannot approach
+    assert np.linalg.norm(status.goal) >= np.linalg.norm(p.state[:3]) - 1e-9  # never closer than now
+    assert np.all(np.isfinite(cmd.durations))
 
 
 def test_phase2_keeps_the_last_valid_attitude():
@@ -95,8 +112,8 @@ def test_phase2_keeps_the_last_valid_attitude():
     never = _guidance("phase2")
     _, _, m4 = _inputs(valid=False)
     m4.target_attitude = np.full(4, np.nan)
-    cmd4, _ = _step(never, p2, None, m4)
-    assert cmd4.hold_reason and not cmd4.durations.any()
+    cmd4, s4 = _step(never, p2, None, m4)
+    assert s4.mode == "acquire" and "no valid target attitude" in s4.hold_reason
 
 
 def test_guidance_books_its_fuel():

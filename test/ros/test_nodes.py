@@ -154,7 +154,7 @@ def test_attitude_filter_node_answers_what_its_stage_answers(nominal):
 def test_vision_node_gates_on_truth_and_the_previous_estimate(nominal):
     from sensor_msgs.msg import CompressedImage
 
-    from avrd_msgs.msg import AttitudeEstimate, CycleTruth, NavMeasurement
+    from avrd_msgs.msg import AttitudeEstimate, CycleTruth, NavMeasurement, PositionEstimate
     from avrd_ros import msg_convert as mc
     from avrd_vision.node import VisionNode
 
@@ -171,14 +171,16 @@ def test_vision_node_gates_on_truth_and_the_previous_estimate(nominal):
         h.listen(CompressedImage, tp.CAMERA_IMAGE)
         h.publisher(CycleTruth, tp.CYCLE_TRUTH)
         h.publisher(AttitudeEstimate, tp.ATTITUDE_ESTIMATE)
+        h.publisher(PositionEstimate, tp.POSITION_ESTIMATE)
         h.matched()
         out = h.got[tp.MEASUREMENT]
         h.send(tp.CYCLE_TRUTH, mc.cycle_to_msg(cycles[0].cycle))
         h.spin(lambda: len(out) == 1)
         h.send(tp.CYCLE_TRUTH, mc.cycle_to_msg(cycles[1].cycle))
-        h.spin()
-        assert len(out) == 1, "cycle 1 imaged before the attitude estimate of cycle 0 (its pose prior)"
         h.send(tp.ATTITUDE_ESTIMATE, mc.attitude_to_msg(hist[0].attitude))
+        h.spin()
+        assert len(out) == 1, "cycle 1 imaged before the position estimate of cycle 0 (its pose prior)"
+        h.send(tp.POSITION_ESTIMATE, mc.position_to_msg(hist[0].position))
         h.spin(lambda: len(out) == 2)
         for msg, rec in zip(out, hist, strict=True):
             m = mc.measurement_from_msg(msg)

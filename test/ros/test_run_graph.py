@@ -100,14 +100,16 @@ def test_two_runs_at_once_do_not_see_each_other(tmp_path):
     assert not np.allclose(tracks[0][0], tracks[1][0]), "different seeds start at different places"
 
 
-@pytest.mark.parametrize("victim, sig, expect", [
-    ("vision_node", signal.SIGKILL, "vision_node exited"),
-    ("guidance_node", signal.SIGSTOP, "guidance_node did not answer"),
+@pytest.mark.parametrize("victim, sig, expect, timeout", [
+    ("vision_node", signal.SIGKILL, "vision_node exited", 10.0),  # a death is seen at once: no tight timeout needed
+    ("guidance_node", signal.SIGSTOP, "guidance_node did not answer", 2.0),
 ])
-def test_multi_process_run_aborts_when_a_node_dies_or_hangs(tmp_path, victim, sig, expect):
+def test_multi_process_run_aborts_when_a_node_dies_or_hangs(tmp_path, victim, sig, expect, timeout):
+    """(The dead-node case had a 2 s node timeout too, which a loaded 2-core machine could hit before the kill.)"""
     from avrd_bringup import runner
 
-    sc = _scenario(**{"run.node_timeout_s": 2.0, "run.time_limit_s": 2000, "chase.initial_position_m": "[-300, 0, 0]"})
+    sc = _scenario(**{"run.node_timeout_s": timeout, "run.time_limit_s": 2000,
+                      "chase.initial_position_m": "[-300, 0, 0]"})
     result = runner.run(sc, mode="multi", bag_dir=tmp_path / "bag", kill_node=(victim, 5, sig))
     assert result.outcome == "aborted"
     assert expect in result.detail, result.detail

@@ -18,7 +18,9 @@ def geometry() -> Geometry:
 
 @pytest.fixture
 def config() -> VisionConfig:
-    return VisionConfig()
+    """The image pipeline's own behaviour is tested on the ideal (``modern``) camera: the ``paper`` sensor model
+    adds the 1984 video electronics' errors on top (test_video_errors.py, test/analysis/test_measurement_errors.py)."""
+    return VisionConfig(sensor_model="modern")
 
 
 def facing_scene(range_m: float, geometry: Geometry, lens: str = "long", t0: float = 0.0, cycle: int = 0):
@@ -46,7 +48,7 @@ def process(stage, cycle, keep_images: bool = False):
     """
     from avrd_vision.core.pipeline import annotate
 
-    frames, notes = stage.sensor.step(cycle, keep_all=keep_images)
+    frames, notes = stage.sensor.step(cycle)
     meas = stage.measurer.step(frames)
     annotate(meas, notes)
     return meas, (frames.images if keep_images else None)

@@ -82,7 +82,7 @@ def _nan_cycle(geometry):
 )
 def test_bad_input_is_invalid_not_an_exception(geometry, config, make, reason):
     stage = VisionStage(config, geometry, 0)
-    frames, _ = stage.sensor.step(make(geometry), keep_all=True)
+    frames, _ = stage.sensor.step(make(geometry))
     assert frames.fault.startswith(reason) and frames.images == []  # the camera renders nothing
     meas = stage.measurer.step(frames)
     assert not meas.valid and meas.reason.startswith(reason)

@@ -5,11 +5,21 @@ Prints, for one scenario (nominal by default): the real-time factor (sim s per w
 lockstep loop alone (start-up and shutdown excluded) — the wall time per cycle by stage, and the graph's
 overhead as a ratio to the pure cores. Ratios come from one run each, in the same process, so they compare
 like with like. Targets (issue 2): ≥ 100× single, ≥ 60× multi, graph ≤ 2× the pure-core time.
+
+``--json`` prints the whole measurement with, first, the headline figures flat (:data:`HEADLINE`) so a script or a
+CI check reads them without knowing the nested layout: ``startup_multi_s`` is the multi run's wall time minus its
+lockstep loop (starting the node processes, discovery, and the shutdown after the final status).
 """
 from __future__ import annotations
 
+import math
 import tempfile
 from typing import Any
+
+HEADLINE = ("rtf_pure", "rtf_single_full", "rtf_multi_full", "rtf_single_loop", "rtf_multi_loop",
+            "graph_over_pure_single", "graph_over_pure_multi", "startup_single_s", "startup_multi_s",
+            "campaign_runs_per_min")
+"""The flat fields of ``./avrd bench --json`` (RTF = sim s per wall s; graph ÷ pure by loop time)."""
 
 
 def measure(scenario, repeats: int = 3) -> dict[str, Any]:
@@ -44,7 +54,29 @@ def measure(scenario, repeats: int = 3) -> dict[str, Any]:
     from .campaign import throughput
 
     out["campaign"] = throughput(runs=4, workers=2)
-    return out
+    return {**headline(out), **out}
+
+
+def headline(m: dict[str, Any]) -> dict[str, Any]:
+    """The :data:`HEADLINE` figures from a measurement (None where a figure could not be measured)."""
+
+    def num(v: Any) -> float | None:
+        return float(v) if isinstance(v, (int, float)) and math.isfinite(v) else None
+
+    def outside_loop(r: dict[str, Any]) -> float | None:
+        wall, loop = num(r.get("wall_s")), num(r.get("loop_wall_s"))
+        return round(wall - loop, 3) if wall is not None and loop is not None else None
+
+    single, multi = m["single"], m["multi"]
+    return {
+        "rtf_pure": num(m["pure"]["rtf"]),
+        "rtf_single_full": num(single["rtf_full_run"]), "rtf_multi_full": num(multi["rtf_full_run"]),
+        "rtf_single_loop": num(single["rtf_loop"]), "rtf_multi_loop": num(multi["rtf_loop"]),
+        "graph_over_pure_single": num(single["graph_over_pure"]),
+        "graph_over_pure_multi": num(multi["graph_over_pure"]),
+        "startup_single_s": outside_loop(single), "startup_multi_s": outside_loop(multi),
+        "campaign_runs_per_min": num((m.get("campaign") or {}).get("runs_per_minute")),
+    }
 
 
 def print_table(m: dict[str, Any]) -> None:
@@ -66,6 +98,8 @@ def print_table(m: dict[str, Any]) -> None:
     if busy:
         print("graph (single) wall time per cycle inside each node's callbacks (ms): "
               + ", ".join(f"{k} {v:.2f}" for k, v in busy.items()))
+    print(f"outside the lockstep loop (start-up, discovery, shutdown): single {m['startup_single_s']} s, "
+          f"multi {m['startup_multi_s']} s of {m['multi']['wall_s']:.2f} s")
     print("targets: RTF ≥ 100 single, ≥ 60 multi; graph ≤ 2.0 × pure")
     c = m.get("campaign")
     if c:

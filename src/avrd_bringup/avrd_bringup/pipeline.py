@@ -11,6 +11,7 @@ and what ``./avrd campaign --engine pure`` runs. Importing it needs no ROS (a te
 """
 from __future__ import annotations
 
+import pathlib
 import time
 from collections import defaultdict
 
@@ -37,7 +38,7 @@ def run_pure(scenario: Scenario, record: bool = False) -> RunResult:
         assert out.cycle is not None
         t0 = time.perf_counter()
         ci = wire(out.cycle)
-        meas = wire(vision.step(VisionInput(ci, att)).measurement)
+        meas = wire(vision.step(VisionInput(ci, att, history[-1].position if history else None)).measurement)
         t1 = time.perf_counter()
         cmd_prev = history[-1].command if history else None
         pos = wire(pos_f.step(FilterInput(meas, cmd_prev)))
@@ -56,7 +57,7 @@ def run_pure(scenario: Scenario, record: bool = False) -> RunResult:
     elapsed = time.perf_counter() - t_start
     end, truth = out.end, sim.truth
     cycles = truth.cycle
-    return RunResult(
+    result = RunResult(
         state="finished", outcome=end.outcome, sim_time_s=truth.t, fuel_used_kg=truth.fuel_used,
         misalignment_deg=end.misalignment_deg, closing_speed_mps=end.closing_speed_mps,
         lateral_miss_m=end.lateral_miss_m, final_range_m=end.tip_distance_m, cycles=cycles, engine="pure",
@@ -67,3 +68,25 @@ def run_pure(scenario: Scenario, record: bool = False) -> RunResult:
         final_chase_position=truth.chase_truth().position.tolist(),
         history=history if record else None,
     )
+    result.set_consistency(consistency_of(history, scenario))
+    return result
+
+
+def consistency_of_bag(bag_dir: str | pathlib.Path, scenario: Scenario) -> dict[str, float | None]:
+    """The same figures for a graph run, from its bag (None values when the bag holds no estimate cycle)."""
+    from .analysis.consistency import run_metrics
+    from .trajectory import from_bag
+
+    meta = {"outcome": None, "profile": scenario.profile, "axis": str(scenario.target.tumble_axis),
+            "rate_deg_h": scenario.target.tumble_rate_deg_h, "seed": scenario.seed}
+    return run_metrics(from_bag(bag_dir, meta))
+
+
+def consistency_of(history: list[CycleRecord], scenario: Scenario) -> dict[str, float | None]:
+    """The closed-loop consistency figures of a recorded history (avrd_bringup.analysis.consistency)."""
+    from .analysis.consistency import run_metrics
+    from .trajectory import from_history
+
+    meta = {"outcome": None, "profile": scenario.profile, "axis": str(scenario.target.tumble_axis),
+            "rate_deg_h": scenario.target.tumble_rate_deg_h, "seed": scenario.seed}
+    return run_metrics(from_history(history, meta))

@@ -5,6 +5,12 @@ what Foxglove and ``mcap-ros2-support`` read; the avrd_msgs definitions are regi
 ``.msg`` files. Besides the graph's own topics the bag gets ``/tf`` (tf2_msgs/TFMessage) and ``/tf_static``,
 re-packed from the TransformStamped topics, so any tf-aware viewer shows the frames.
 The writer is closed on completion, on error and on Ctrl-C (``close()`` is idempotent).
+
+A runner killed outright (SIGKILL, power cut) cannot close its bag; what is on disk is then whatever the writer
+had flushed. The MCAP writer keeps up to 1 MiB of messages in memory before it writes a chunk — the whole of a
+default run — so the recorder closes the chunk and flushes the file at the end of a cycle once every
+:data:`FLUSH_EVERY_S` of wall time: a killed run loses at most that much, and its ``.mcap`` (no summary, no
+``metadata.yaml``) is read by a streaming reader (``bagread.stream_read``).
 """
 from __future__ import annotations
 
@@ -25,6 +31,8 @@ from avrd_ros.node_base import LOCKSTEP_QOS
 
 from .tfpack import run_status_state, transform_stamped_to_tf_message
 
+FLUSH_EVERY_S = 1.0
+"""Wall time between two flushes of the bag (each one adds a chunk: about 1 kB of index)."""
 TF_TOPICS = {tp.TF_TARGET, tp.TF_CHASE}
 TF_STATIC_TOPICS = {tp.TF_CAMERA}
 
@@ -68,6 +76,7 @@ class Recorder(Node):
         self._tf = self.writer.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=self.store)
         self._tf_static = self.writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=self.store)
         self._static_done = False
+        self._flushed = time.monotonic()
 
     def _make_cb(self, topic: str):
         def cb(raw: bytes) -> None:
@@ -113,6 +122,18 @@ class Recorder(Node):
             self._last_ns = max(ns, getattr(self, "_last_ns", 0))
             self.writer.write(self._conn[topic], ns, bytes(raw))
             self.counts[topic] = self.counts.get(topic, 0) + 1
+            if topic == tp.RUN_STATUS and time.monotonic() - self._flushed > FLUSH_EVERY_S:
+                self._flush()
+
+    def _flush(self) -> None:
+        """Write the pending chunk and flush the file (rosbags' MCAP storage; a no-op if its layout changes)."""
+        self._flushed = time.monotonic()
+        storage = getattr(self.writer, "storage", None)
+        chunk = getattr(storage, "chunk", None)
+        if chunk is None or not hasattr(storage, "close_chunk") or not chunk.bio.tell():
+            return
+        storage.close_chunk()
+        storage.bio.flush()
 
     def close(self) -> None:
         with self._lock:

@@ -48,6 +48,12 @@ class RunResult:
     lateral_miss_m: float | None = None
     final_range_m: float | None = None  # m, between the docking fixture tips at the end
     cycles: int | None = None
+    # --- the filters in closed loop (avrd_bringup.analysis.consistency) ---------------------------------------
+    max_position_error_m: float | None = None
+    max_attitude_error_deg: float | None = None  # over the cycles whose attitude estimate is valid
+    mean_nis_position: float | None = None  # of the measurements used (3 dof: 3 expected)
+    mean_nis_attitude: float | None = None
+    inside_3sigma_fraction: float | None = None  # cycles with the true position inside the estimate's 3σ ellipsoid
     detail: str = ""  # why the run was aborted, or what else the engine wants to say
     # --- what was run, and how fast ---------------------------------------------------------------------
     engine: str = ""  # "pure" | "single" | "multi"
@@ -67,6 +73,11 @@ class RunResult:
     node_logs: str | None = None
     final_chase_position: list[float] | None = None
     history: list[CycleRecord] | None = None  # pure runs with record=True
+
+    def set_consistency(self, metrics: dict[str, float | None]) -> None:
+        """The five closed-loop figures (``consistency.run_metrics``)."""
+        for key, value in metrics.items():
+            setattr(self, key, value)
 
     @property
     def docked(self) -> bool:

@@ -3,12 +3,26 @@
 The sim owns /clock and advances a decision cycle only when guidance has answered it (lockstep), so the
 same scenario and seed give the same run in either mode. The runner only starts, watches and stops: it
 leases a ROS domain (isolation), hosts the recorder, notices a dead or silent node (outcome ``aborted``
-with its name, never a hang) and always closes the bag, on Ctrl-C too.
+with its name, never a hang) and always closes the bag, on Ctrl-C, SIGTERM and SIGHUP (terminal closed) too
+(the detail names the signal).
+
+What a run leaves behind, and why (issue 12):
+
+* nothing but its bag when it succeeds. A multi-process run writes no scratch directory: each node reads the
+  scenario from an anonymous file on stdin and logs to another (``tempfile.TemporaryFile``, no name on disk), so
+  even a SIGKILLed runner leaves no file. Only when a node fails (dies, hangs, never matches) are the logs and the
+  scenario copied to a new ``$TMPDIR/avrd-run-*`` directory, named in the detail (``node logs in ...``).
+* no process: node processes die with the runner (``avrd_ros.node_base.die_with_parent``: PR_SET_PDEATHSIG plus
+  a parent check) and hold the domain lease (its descriptor is passed to them), so the domain is not handed to
+  another run while any of them lives.
+* nothing at all for bad input: :func:`check_bag_dir` refuses a bag directory that cannot be created before any
+  ROS context exists (``ConfigError``: exit status 2 in the CLI).
 """
 from __future__ import annotations
 
 import contextlib
 import datetime as dt
+import errno
 import importlib
 import json
 import os
@@ -19,14 +33,16 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import IO, Any
 
 from avrd_common import topics as tp
 from avrd_common.outcomes import Outcome
+from avrd_common.schema import ConfigError
 from avrd_common.wiring import Wiring
 
 from .assembly import node_parameter
 from .isolation import domain_lease, ros_env
+from .replay import write_scenario
 from .results import RunResult
 from .scenario import Scenario
 
@@ -42,6 +58,9 @@ NODE_MODULES: dict[str, tuple[str, str]] = {  # node name: (module, class)
 }
 """Where each node lives; ``python -m <module> SCENARIO.json DOMAIN`` runs one in its own process."""
 
+SIGNAL_TEXT = {signal.SIGINT: "SIGINT, Ctrl-C", signal.SIGTERM: "SIGTERM", signal.SIGHUP: "SIGHUP, terminal closed"}
+"""The signals a run stops on (cleanly: final status, bag closed with its metadata) and how the detail names them."""
+
 
 def default_bag_dir(scenario: Scenario) -> pathlib.Path:
     stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S-%f")
@@ -53,24 +72,30 @@ def _make_node(name: str, sc: dict[str, Any], context):
     return getattr(importlib.import_module(module), cls)(sc, context=context)
 
 
-_INTERRUPTED = {"flag": False}
+_INTERRUPTED: dict[str, Any] = {"flag": False, "signal": None}
+
+
+class Interrupted(KeyboardInterrupt):
+    """The run was stopped by a signal; ``str()`` names it (``interrupted (SIGTERM)``)."""
 
 
 @contextlib.contextmanager
 def _interrupt_flag():
-    """Ctrl-C / SIGTERM set a flag that the spin loops check, instead of raising KeyboardInterrupt at a random
-    point (inside rclpy's C++ code it surfaces as an unrelated RuntimeError). Main thread only."""
+    """Ctrl-C, SIGTERM and SIGHUP set a flag that the spin loops check, instead of raising KeyboardInterrupt at a
+    random point (inside rclpy's C++ code it surfaces as an unrelated RuntimeError), or, for SIGTERM and SIGHUP,
+    killing the process with the bag unfinished (no metadata.yaml). Main thread only."""
     import threading
 
-    _INTERRUPTED["flag"] = False
+    _INTERRUPTED.update(flag=False, signal=None)
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def handler(signum, frame):
         _INTERRUPTED["flag"] = True
+        _INTERRUPTED["signal"] = _INTERRUPTED["signal"] or signum  # the first one names the interruption
 
-    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    old = {sig: signal.signal(sig, handler) for sig in SIGNAL_TEXT}
     try:
         yield
     finally:
@@ -80,7 +105,42 @@ def _interrupt_flag():
 
 def _check_interrupt() -> None:
     if _INTERRUPTED["flag"]:
-        raise KeyboardInterrupt
+        sig = _INTERRUPTED["signal"]
+        raise Interrupted(f"interrupted ({SIGNAL_TEXT.get(sig, 'signal')})")
+
+
+def check_bag_dir(bag_dir: pathlib.Path) -> None:
+    """Refuse, before anything starts, a bag directory that exists or cannot be created (``ConfigError``).
+
+    Probed by creating it and its missing parents and removing them again, so every reason the kernel has (a file
+    in the path, a read-only or virtual filesystem such as /proc, a name too long, no permission) is found here
+    and not after the ROS context is up; nothing is left behind.
+    """
+    bag_dir = pathlib.Path(bag_dir)
+    if os.path.lexists(bag_dir):
+        raise ConfigError("--bag", f"{_short_path(bag_dir)} already exists (a bag directory must be new)")
+    created: list[pathlib.Path] = []
+    missing = bag_dir
+    while not os.path.lexists(missing) and missing != missing.parent:
+        created.append(missing)
+        missing = missing.parent
+    if not missing.is_dir():
+        raise ConfigError("--bag", f"cannot create {_short_path(bag_dir)}: {_short_path(missing)} is not a directory")
+    try:
+        for d in reversed(created):
+            os.mkdir(d)
+    except OSError as exc:
+        raise ConfigError("--bag", f"cannot create {_short_path(bag_dir)}: "
+                                   f"{exc.strerror or errno.errorcode.get(exc.errno or 0, exc)}") from None
+    finally:
+        for d in created:
+            with contextlib.suppress(OSError):
+                os.rmdir(d)
+
+
+def _short_path(p: pathlib.Path, limit: int = 200) -> str:
+    text = str(p)
+    return text if len(text) <= limit else f"{text[:limit // 2]}...{text[-limit // 2:]} ({len(text)} characters)"
 
 
 def _aborted(detail: str, **known: Any) -> RunResult:
@@ -103,18 +163,29 @@ def run(
         raise ValueError(f"mode must be 'single' or 'multi', got {mode!r}")
     sc = node_parameter(scenario)
     bag_dir = pathlib.Path(bag_dir) if bag_dir else default_bag_dir(scenario)
-    if bag_dir.exists():
-        raise FileExistsError(f"bag directory {bag_dir} already exists")
+    check_bag_dir(bag_dir)
     bag_dir.parent.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
-    with domain_lease() as domain, _interrupt_flag():
-        os.environ.update(ros_env(domain))
-        os.environ.pop("ROS_LOCALHOST_ONLY", None)
-        if mode == "single":
-            result = _run_single(sc, domain, bag_dir, on_status)
-        else:
-            result = _run_multi(sc, domain, bag_dir, on_status, kill_node)
-    result.bag, result.engine, result.domain = str(bag_dir), mode, domain
+    with _interrupt_flag():  # through the post-processing too: a signal then no longer stops anything
+        with domain_lease() as domain:
+            from avrd_ros.dds import REMOVED_VARS
+
+            for var in REMOVED_VARS:  # they would override the loopback-only profile ros_env selects
+                os.environ.pop(var, None)
+            os.environ.update(ros_env(domain))
+            if mode == "single":
+                result = _run_single(sc, int(domain), bag_dir, on_status)
+            else:
+                result = _run_multi(sc, domain, bag_dir, on_status, kill_node)
+        write_scenario(bag_dir, scenario)  # the scenario travels with the bag (./avrd replay rebuilds nodes from it)
+        if result.state == "finished":  # the closed-loop consistency figures, from what the graph recorded
+            from .pipeline import consistency_of_bag
+
+            try:
+                result.set_consistency(consistency_of_bag(bag_dir, scenario))
+            except Exception as exc:  # noqa: BLE001 - a figure missing must not lose the run's result
+                result.detail = (result.detail + "; " if result.detail else "") + f"consistency not computed: {exc}"
+    result.bag, result.engine, result.domain = str(bag_dir), mode, int(domain)
     result.wall_time_s = round(time.monotonic() - started, 3)
     result.scenario, result.seed, result.profile = scenario.name, scenario.seed, scenario.profile
     result.guidance = scenario.guidance_mode
@@ -164,8 +235,10 @@ def _run_single(sc, domain, bag_dir, on_status) -> RunResult:
 
             result = RunResult(**run_status_fields(sim.final_status))
             _drain(executor, recorder, 5.0, quiet=0.1)
-        except KeyboardInterrupt:
-            result = _aborted("interrupted (Ctrl-C)")
+        except Interrupted as exc:
+            result = _aborted(str(exc))
+        except KeyboardInterrupt:  # raised by a callback (e.g. an on_status that wants the run to stop)
+            result = _aborted("interrupted (KeyboardInterrupt)")
         except Exception as exc:  # a node's callback raised: the run stops with its reason, bag kept
             result = _aborted(f"{type(exc).__name__}: {exc}")
         result.wall_per_cycle_s = _mean(getattr(sim, "wall_per_cycle", [])) if nodes else None
@@ -239,35 +312,43 @@ def _mean(xs):
 
 
 def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> RunResult:
+    """One process per node. Each gets the scenario on stdin and logs to an anonymous file (nothing named on disk
+    unless a node fails), the domain lease's descriptor (the domain stays leased while it lives) and
+    ``AVRD_PARENT_PID`` (it dies with this process). The node processes are started from the calling thread,
+    which stays in this function until they are stopped (PR_SET_PDEATHSIG follows the thread that forked)."""
     import rclpy
 
     from avrd_common.run_config import RunConfig
     from avrd_common.schema import build
-    from avrd_ros.node_base import make_executor
+    from avrd_ros.node_base import PARENT_PID_VAR, make_executor
 
     from .recorder import Recorder
 
     run_cfg = build(RunConfig, sc["run"], "run")
-    run_dir = pathlib.Path(tempfile.mkdtemp(prefix="avrd-run-"))
-    scenario_file = run_dir / "scenario.json"
-    scenario_file.write_text(json.dumps(sc))
+    payload = json.dumps(sc).encode()
+    lease_fd = getattr(domain, "fd", None)
+    node_env = dict(ros_env(domain), **{PARENT_PID_VAR: str(os.getpid())})
     ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=domain)
+    rclpy.init(context=ctx, domain_id=int(domain))
     executor = make_executor(ctx)
     procs: dict[str, subprocess.Popen] = {}
-    logs: dict[str, Any] = {}
+    logs: dict[str, IO[bytes]] = {}
     recorder = None
+    interrupted = False
     result = _aborted("the graph did not start")
     try:
         recorder = Recorder(bag_dir, context=ctx)
         executor.add_node(recorder)
         for name in Wiring.of(sc).nodes():
-            logs[name] = open(run_dir / f"{name}.log", "w")
-            procs[name] = subprocess.Popen(
-                [sys.executable, "-m", NODE_MODULES[name][0], str(scenario_file), str(domain)],
-                env=ros_env(domain), stdout=logs[name], stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                start_new_session=True,
-            )
+            logs[name] = tempfile.TemporaryFile(prefix=f"avrd-{name}-")
+            with tempfile.TemporaryFile(prefix="avrd-scenario-") as scenario_in:
+                scenario_in.write(payload)
+                scenario_in.seek(0)
+                procs[name] = subprocess.Popen(
+                    [sys.executable, "-m", NODE_MODULES[name][0], "-", str(int(domain))],
+                    env=node_env, stdout=logs[name], stderr=subprocess.STDOUT, stdin=scenario_in,
+                    start_new_session=True, pass_fds=(lease_fd,) if lease_fd is not None else (),
+                )
         started = time.monotonic()
         last_progress = started
         last_seen = 0
@@ -292,28 +373,52 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> RunResult:
                 dead = [(name, p.returncode) for name, p in procs.items() if p.poll() is not None]
                 if dead:
                     name, rc = dead[0]
-                    result = _aborted(f"{name} exited with code {rc}: {_tail(run_dir / f'{name}.log')}")
+                    result = _aborted(f"{name} exited with code {rc}: {_tail(logs[name])}")
                     break
                 limit = run_cfg.discovery_timeout_s + 5.0 if last_seen == 0 else run_cfg.node_timeout_s + 5.0
                 if now - last_progress > limit:
                     result = _aborted(f"{tp.SIM} stopped reporting for {now - last_progress:.1f} s")
                     break
-        except KeyboardInterrupt:
-            result = _aborted("interrupted (Ctrl-C)")
+        except Interrupted as exc:
+            result = _aborted(str(exc))
+            interrupted = True
     finally:
         _stop_all(procs)
+        if result.aborted and not interrupted and procs:  # a node failed: keep what explains it, say where
+            kept = _keep_logs(sc, logs)
+            if kept is not None:
+                result.node_logs = str(kept)
+                result.detail = f"{result.detail} (node logs in {kept})"
         for fh in logs.values():
             fh.close()
         _close_graph(ctx, executor, recorder, [], result)
-    result.node_logs = str(run_dir)
     return result
 
 
-def _tail(path: pathlib.Path, n: int = 300) -> str:
+def _read_log(fh: IO[bytes], limit: int | None = None) -> bytes:
+    """A node's log so far (its last ``limit`` bytes), read with pread: the node shares the file offset."""
     try:
-        return path.read_text(errors="replace")[-n:].strip().replace("\n", " | ")
+        size = os.fstat(fh.fileno()).st_size
+        start = 0 if limit is None else max(0, size - limit)
+        return os.pread(fh.fileno(), size - start, start)
+    except (OSError, ValueError):
+        return b""
+
+
+def _tail(fh: IO[bytes], n: int = 300) -> str:
+    return _read_log(fh, 4 * n).decode(errors="replace")[-n:].strip().replace("\n", " | ")
+
+
+def _keep_logs(sc: dict[str, Any], logs: dict[str, IO[bytes]]) -> pathlib.Path | None:
+    """Copy the nodes' logs and the scenario into a new ``$TMPDIR/avrd-run-*`` (the one thing a failed run keeps)."""
+    try:
+        kept = pathlib.Path(tempfile.mkdtemp(prefix="avrd-run-"))
+        (kept / "scenario.json").write_text(json.dumps(sc))
+        for name, fh in logs.items():
+            (kept / f"{name}.log").write_bytes(_read_log(fh))
+        return kept
     except OSError:
-        return ""
+        return None
 
 
 def _stop_all(procs: dict[str, subprocess.Popen], grace: float = 3.0) -> None:

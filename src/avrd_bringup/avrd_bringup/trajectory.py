@@ -11,6 +11,13 @@ chase_pos, chase_vel  (N, 3)      chase truth, primary frame, m and m/s
 chase_q, target_q     (N, 4)      truth attitudes relative to primary, x, y, z, w (scalar last)
 est_pos               (N, 3)      position filter estimate (INCORP/PROPES) at the epoch, m
 est_pos_cov           (N, 3, 3)   its position block, m²
+est_state, est_cov    (N, 6), (N, 6, 6)  the whole position estimate (r, v) and its covariance
+pos_nis, pos_used     (N,)        the position update's NIS (NaN if none) and whether the measurement was used
+target_L              (N, 3)      target angular momentum truth, primary frame, N·m·s
+est_att, est_att_cov  (N, 7), (N, 7, 7)  attitude filter estimate (q, L) and covariance (NaN without the filter)
+att_nis, att_used     (N,)        the attitude update's NIS and use
+att_valid             (N,)        bool: the attitude estimate is valid (converged)
+att_error_deg         (N,)        angle between the attitude estimate and the truth, deg (NaN without the filter)
 meas_valid            (N,)        bool: the image interpretation produced a valid measurement
 fuel_used             (N,)        kg burnt before the epoch
 firing                (N, 14)     s, the durations of thruster command k (0 = off)
@@ -61,6 +68,17 @@ ARRAY_KEYS: dict[str, tuple[int, ...]] = {
     "target_q": (4,),
     "est_pos": (3,),
     "est_pos_cov": (3, 3),
+    "est_state": (6,),
+    "est_cov": (6, 6),
+    "pos_nis": (),
+    "pos_used": (),
+    "target_L": (3,),
+    "est_att": (7,),
+    "est_att_cov": (7, 7),
+    "att_nis": (),
+    "att_used": (),
+    "att_valid": (),
+    "att_error_deg": (),
     "meas_valid": (),
     "fuel_used": (),
     "firing": (N_THRUSTERS,),
@@ -69,8 +87,9 @@ ARRAY_KEYS: dict[str, tuple[int, ...]] = {
 """Per-cycle arrays and the shape of one row (the array is ``(N, *shape)``)."""
 
 SCALAR_KEYS = ("outcome", "profile", "axis", "rate_deg_h", "seed")
-BAG_TOPICS = {tp.CHASE_TRUTH, tp.TARGET_TRUTH, tp.POSITION_ESTIMATE, tp.MEASUREMENT, tp.THRUSTER_COMMAND,
-              tp.RUN_STATUS}
+BAG_TOPICS = {tp.CHASE_TRUTH, tp.TARGET_TRUTH, tp.POSITION_ESTIMATE, tp.ATTITUDE_ESTIMATE, tp.MEASUREMENT,
+              tp.THRUSTER_COMMAND, tp.RUN_STATUS}
+BOOL_KEYS = ("meas_valid", "pos_used", "att_used", "att_valid")
 EPOCH_TO_COMMAND_S = c.COMMAND_OFFSET - c.MEASUREMENT_OFFSET
 _TOL = 1e-6  # s; header stamps are integer nanoseconds
 
@@ -98,7 +117,17 @@ def _meta(meta: Mapping[str, Any]) -> dict[str, np.ndarray]:
     }
 
 
+def _attitude_error_deg(est_att: np.ndarray, target_q: np.ndarray) -> np.ndarray:
+    """Rotation angle between estimated and true target attitude per row, deg (NaN where no estimate)."""
+    q_est = np.asarray(est_att, dtype=float)[:, :4]
+    q_true = np.asarray(target_q, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        dot = np.abs(np.sum(q_est * q_true, axis=1)) / (np.linalg.norm(q_est, axis=1) * np.linalg.norm(q_true, axis=1))
+    return np.degrees(2.0 * np.arccos(np.clip(dot, 0.0, 1.0)))
+
+
 def _finish(rows: dict[str, np.ndarray], meta: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    rows["att_error_deg"] = _attitude_error_deg(rows["est_att"], rows["target_q"])
     mass = rows.pop("mass")
     rows["fuel_used"] = (mass[0] - mass) if len(mass) else np.zeros(0)
     rows["tip_range"] = tip_range(rows["chase_pos"], rows["chase_q"], rows["target_q"])
@@ -108,8 +137,9 @@ def _finish(rows: dict[str, np.ndarray], meta: Mapping[str, Any]) -> dict[str, n
 
 def _allocate(n: int) -> dict[str, np.ndarray]:
     rows = {k: np.full((n, *shape), np.nan) for k, shape in ARRAY_KEYS.items()
-            if k not in ("meas_valid", "fuel_used", "tip_range", "firing")}
-    rows["meas_valid"] = np.zeros(n, dtype=bool)
+            if k not in (*BOOL_KEYS, "fuel_used", "tip_range", "firing", "att_error_deg")}
+    for k in BOOL_KEYS:
+        rows[k] = np.zeros(n, dtype=bool)
     rows["firing"] = np.zeros((n, N_THRUSTERS))
     rows["mass"] = np.full(n, np.nan)
     return rows
@@ -126,11 +156,28 @@ def from_history(history: Sequence[CycleRecord], meta: Mapping[str, Any]) -> dic
         rows["chase_q"][k] = chase.attitude
         rows["target_q"][k] = target.attitude
         rows["mass"][k] = chase.mass
+        rows["target_L"][k] = target.angular_momentum
         rows["meas_valid"][k] = bool(h.measurement.valid)
-        rows["est_pos"][k] = np.asarray(h.position.state, dtype=float)[:3]
-        rows["est_pos_cov"][k] = np.asarray(h.position.cov, dtype=float)[:3, :3]
+        _estimates(rows, k, h.position.state, h.position.cov, h.position.nis, h.position.measurement_used)
+        if h.attitude is not None:
+            _attitude(rows, k, h.attitude.state, h.attitude.cov, h.attitude.nis, h.attitude.measurement_used,
+                      h.attitude.valid)
         rows["firing"][k] = np.asarray(h.command.durations, dtype=float)
     return _finish(rows, meta)
+
+
+def _estimates(rows: dict[str, np.ndarray], k: int, state, cov, nis: float, used: bool) -> None:
+    x = np.asarray(state, dtype=float).reshape(6)
+    p = np.asarray(cov, dtype=float).reshape(6, 6)
+    rows["est_state"][k], rows["est_cov"][k] = x, p
+    rows["est_pos"][k], rows["est_pos_cov"][k] = x[:3], p[:3, :3]
+    rows["pos_nis"][k], rows["pos_used"][k] = float(nis), bool(used)
+
+
+def _attitude(rows: dict[str, np.ndarray], k: int, state, cov, nis: float, used: bool, valid: bool) -> None:
+    rows["est_att"][k] = np.asarray(state, dtype=float).reshape(7)
+    rows["est_att_cov"][k] = np.asarray(cov, dtype=float).reshape(7, 7)
+    rows["att_nis"][k], rows["att_used"][k], rows["att_valid"][k] = float(nis), bool(used), bool(valid)
 
 
 def _sec(stamp) -> float:
@@ -167,6 +214,7 @@ def from_bag(bag_dir: pathlib.Path | str, meta: Mapping[str, Any], bag: dict[str
     target = _by_cycle(bag.get(tp.TARGET_TRUTH, []))
     meas = _by_cycle(bag.get(tp.MEASUREMENT, []))
     pos = _by_cycle(bag.get(tp.POSITION_ESTIMATE, []))
+    att = _by_cycle(bag.get(tp.ATTITUDE_ESTIMATE, []))
     cmd = _by_cycle(bag.get(tp.THRUSTER_COMMAND, []))
     cycles = [k for k in _kept_cycles(chase, bag.get(tp.RUN_STATUS, [])) if k in target]
     rows = _allocate(len(cycles))
@@ -177,12 +225,16 @@ def from_bag(bag_dir: pathlib.Path | str, meta: Mapping[str, Any], bag: dict[str
         rows["chase_vel"][i] = (ch.velocity.x, ch.velocity.y, ch.velocity.z)
         rows["chase_q"][i] = (ch.attitude.x, ch.attitude.y, ch.attitude.z, ch.attitude.w)
         rows["target_q"][i] = (tg.attitude.x, tg.attitude.y, tg.attitude.z, tg.attitude.w)
+        rows["target_L"][i] = (tg.angular_momentum.x, tg.angular_momentum.y, tg.angular_momentum.z)
         rows["mass"][i] = ch.mass
         if k in meas:
             rows["meas_valid"][i] = bool(meas[k].valid)
         if k in pos:
-            rows["est_pos"][i] = np.asarray(pos[k].state, dtype=float)[:3]
-            rows["est_pos_cov"][i] = np.asarray(pos[k].covariance, dtype=float).reshape(6, 6)[:3, :3]
+            m = pos[k]
+            _estimates(rows, i, m.state, m.covariance, m.nis, m.measurement_used)
+        if k in att:
+            m = att[k]
+            _attitude(rows, i, m.state, m.covariance, m.nis, m.measurement_used, m.valid)
         if k in cmd:
             rows["firing"][i] = np.asarray(cmd[k].durations, dtype=float)
     return _finish(rows, meta)

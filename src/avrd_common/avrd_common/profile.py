@@ -1,11 +1,27 @@
-"""What a profile (the report's "old" Phase 2 or "new" Phase 3 system) changes, in one place.
+"""What a profile (the report's "old" Phase 2 or "new" Phase 3 system, or ``modern``) changes, in one place.
 
-A profile is a set of scenario defaults: the same nodes run both. ``PROFILE_DEFAULTS`` are merged *under*
+A profile is a set of scenario defaults: the same nodes run all of them. ``PROFILE_DEFAULTS`` are merged *under*
 the scenario's own values, so an explicit setting always wins.
+
+``modern`` is the Phase 3 system with this project's improvements, each a named option that can be switched
+back one by one (the side-by-side tables say what each buys):
+
+* ``vision.sensor_model: modern`` — today's sub-pixel camera instead of the 1984 video chain;
+* ``vision.reported_noise: geometric`` — each measurement's R from its own geometry, σ² (HᵀH)⁻¹ with the fitted
+  centroid σ (avrd_vision.core.interpretation.covariance), instead of range-only curves;
+* ``vision.motion_model: predicted`` — the lamps referred to the 4th-flash epoch with the estimated motion
+  (avrd_vision.core.motion), which removes the range-closing bias of DOCK's centre-lamp compensation;
+* the filters' state noise **derived** from what their models leave out, instead of the report's constants
+  (which cover a 1984 truth model's simplifications): the attitude filter's RK2 over 1.23 s against a
+  torque-free truth has a local error ≈ (ω Δt)³/12 ≤ 1.2e-6 rad at 4000 deg/h, so Q_q = 1e-12 per cycle
+  (quaternion²) and Q_L = 1e-6 (N·m·s)² (a numerical floor: L is exactly constant); the position filter's
+  linear differential gravity and per-firing thrust model are the truth's own, and what is left
+  (quadratic gravity terms ~1e-10 m/s² at 300 m, the mass bookkeeping) is far below Q_r = 1e-8 m² and
+  Q_v = 1e-9 (m/s)² per cycle.
 """
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from . import constants as c
 
@@ -18,5 +34,25 @@ PROFILE_DEFAULTS: dict[str, dict[str, Any]] = {
         "chase": {"side_thrust_n": c.SIDE_THRUST_PHASE2},
         "estimation": {"attitude": {"enabled": False}},
     },
+    # phase 3 with this project's improvements (module docstring)
+    "modern": {
+        "vision": {"camera": "broadcast", "sensor_model": "modern", "reported_noise": "geometric",
+                   "motion_model": "predicted"},
+        "estimation": {
+            "attitude": {"q_diag": (1e-12, 1e-12, 1e-12, 1e-12, 1e-6, 1e-6, 1e-6)},
+            "position": {"q_position_m2": 1e-8, "q_velocity_m2s2": 1e-9},
+        },
+    },
 }
 PROFILES: tuple[str, ...] = tuple(PROFILE_DEFAULTS)
+GuidanceSystem = Literal["phase3", "phase2"]
+GUIDANCE_SYSTEM: dict[str, GuidanceSystem] = {"phase3": "phase3", "phase2": "phase2", "modern": "phase3"}
+"""Which of the report's guidance laws a profile flies (its deadbands, anticipation, attitude source)."""
+
+
+def guidance_system(profile: str) -> GuidanceSystem:
+    """The report's guidance law of ``profile`` (ValueError for an unknown profile)."""
+    try:
+        return GUIDANCE_SYSTEM[profile]
+    except KeyError:
+        raise ValueError(f"unknown profile {profile!r} (known: {', '.join(PROFILES)})") from None

@@ -76,7 +76,7 @@ GRAPH: tuple[Topic, ...] = (
         POSITION_ESTIMATE,
         "avrd_msgs/msg/PositionEstimate",
         POSITION,
-        (GUIDANCE, SIM, RECORDER),
+        (GUIDANCE, VISION + " (pose prior, next cycle)", SIM, RECORDER),
         "each cycle, after the measurement: estimate at the epoch",
     ),
     Topic(
@@ -84,7 +84,7 @@ GRAPH: tuple[Topic, ...] = (
         "avrd_msgs/msg/AttitudeEstimate",
         ATTITUDE,
         (GUIDANCE, VISION + " (pose prior, next cycle)", SIM, RECORDER),
-        "each cycle (profile phase3 only), after the measurement",
+        "each cycle (when the attitude filter runs: not phase2), after the measurement",
     ),
     Topic(
         THRUSTER_COMMAND,
@@ -105,7 +105,8 @@ GRAPH: tuple[Topic, ...] = (
         (RECORDER,),
         "once at start (transient local): target body, lamps, fixtures, chase body, 60 m cube",
     ),
-    Topic(PATH_MARKER, "visualization_msgs/msg/Marker", SIM, (RECORDER,), "every 5 cycles: the chase's path so far"),
+    Topic(PATH_MARKER, "visualization_msgs/msg/Marker", SIM, (RECORDER,),
+          "every 5 cycles: the path's newest segment (a fresh id); at the end: the whole path"),
 )
 BY_NAME = {t.name: t for t in GRAPH}
 

@@ -125,6 +125,8 @@ class PositionEstimate:
     nis: float = float("nan")
     valid: bool = True
     reason: str = ""
+    recovered: bool = False  # this cycle re-initialised the filter after consistent rejections (lock-out)
+    recoveries_total: int = 0
 
 
 @dataclass
@@ -138,8 +140,10 @@ class AttitudeEstimate:
     measurement_used: bool = False
     rejected_total: int = 0
     nis: float = float("nan")
-    valid: bool = True
+    valid: bool = True  # converged (AttitudeFilterConfig.valid_*): guidance plans only on a valid estimate
     reason: str = ""
+    recovered: bool = False
+    recoveries_total: int = 0
 
 
 def _nan3() -> np.ndarray:
@@ -217,10 +221,11 @@ class SimOutput:
 
 @dataclass
 class VisionInput:
-    """Cycle k's flash truth (for the camera model only) and the attitude estimate of cycle k−1 (the prior)."""
+    """Cycle k's flash truth (for the camera model only) and the filters' estimates of cycle k−1 (the prior)."""
 
     cycle: CycleInput
     prior: AttitudeEstimate | None = None
+    position_prior: PositionEstimate | None = None
 
 
 @dataclass

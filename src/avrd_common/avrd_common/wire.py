@@ -74,7 +74,8 @@ def through_wire(x: T) -> T:
     if isinstance(x, (PositionEstimate, AttitudeEstimate)):
         return dataclasses.replace(x, t=wire_time(x.t), state=np.array(x.state, dtype=float),  # type: ignore
                                    cov=np.array(x.cov, dtype=float), nis=float(x.nis),
-                                   rejected_total=int(x.rejected_total))
+                                   rejected_total=int(x.rejected_total),
+                                   recoveries_total=int(x.recoveries_total))
     if isinstance(x, ThrusterCommand):
         return dataclasses.replace(x, t=wire_time(x.t),  # type: ignore[return-value]
                                    durations=np.array(x.durations, dtype=float).reshape(-1))

@@ -33,8 +33,9 @@ class Wiring:
         return names + [tp.GUIDANCE]
 
     def vision_inputs(self) -> set[str]:
-        """The truth of the cycle, and (with the attitude filter) the previous cycle's estimate as pose prior."""
-        return {"truth", "prior"} if self.attitude_filter else {"truth"}
+        """The truth of the cycle, and the previous cycle's estimates (the pose prior): the position filter's
+        always, the attitude filter's when it runs."""
+        return {"truth", "pos_prior", "prior"} if self.attitude_filter else {"truth", "pos_prior"}
 
     def guidance_inputs(self) -> set[str]:
         if self.oracle:
@@ -47,7 +48,7 @@ class Wiring:
         graph = {
             tp.CYCLE_TRUTH: (1, 2 + int(self.oracle)),  # vision, recorder (+ oracle guidance)
             tp.MEASUREMENT: (1, 3 + att + g),  # position filter, sim, recorder (+ attitude filter, guidance)
-            tp.POSITION_ESTIMATE: (1, 2 + g),  # sim, recorder (+ guidance)
+            tp.POSITION_ESTIMATE: (1, 3 + g),  # sim, recorder, vision (pose prior) (+ guidance)
             tp.THRUSTER_COMMAND: (1, 3 + att),  # sim, position filter, recorder (+ attitude filter)
             tp.RUN_STATUS: (1, 1),  # recorder
         }

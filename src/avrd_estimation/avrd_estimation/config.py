@@ -49,6 +49,14 @@ class PositionFilterConfig:
         default=0.999,
         metadata={"min": 0.5, "max": 0.999999999, "doc": "χ²(3) acceptance of the gate on (CVPOS−r̂)ᵀ(P_rr+R)⁻¹(·)"},
     )
+    recovery_after: int = field(
+        default=3,
+        metadata={"min": 0, "max": 100, "doc": "this many mutually consistent gated measurements re-initialise the "
+                                               "position from them (lock-out recovery; 0: never)"},
+    )
+    recovery_probability: float = field(
+        default=0.99, metadata={"min": 0.5, "max": 0.999999, "doc": "χ² acceptance of their agreement"}
+    )
     thrust_rel_sigma: float = field(
         default=0.03, metadata={"min": 0.0, "max": 0.5, "doc": "1σ relative thrust-magnitude error per firing (PROPES)"}
     )
@@ -58,6 +66,18 @@ class PositionFilterConfig:
     )
     thrust_misalignment_sigma_deg: float = field(
         default=0.0, metadata={"min": 0.0, "max": 30.0, "doc": "1σ thrust-direction error per firing, deg (cross-axis)"}
+    )
+    rotation_aware: bool = field(
+        default=True,
+        metadata={"doc": "PROPES turns the thrust with the chase attitude through each firing (IMU rate + commanded "
+                         "torque) and adds the attitude's uncertainty across the thrust; false: one IMU attitude for "
+                         "the whole interval"},
+    )
+    imu_attitude_sigma_deg: float = field(
+        default=0.01, metadata={"min": 0.0, "doc": "IMU attitude noise the filter assumes, 1σ per axis, deg"}
+    )
+    imu_rate_sigma_deg_s: float = field(
+        default=0.001, metadata={"min": 0.0, "doc": "IMU rate noise the filter assumes, 1σ per axis, deg/s"}
     )
     q_position_m2: float = field(
         default=1e-4,
@@ -135,7 +155,21 @@ class AttitudeFilterConfig:
         default=1e-10, metadata={"min": 0.0, "max": 1.0, "doc": "variance kept along q after renormalisation"}
     )
     gate_enabled: bool = field(
-        default=False, metadata={"doc": "χ² gate on the attitude innovation (not in the report)"}
+        default=True, metadata={"doc": "χ² gate on the attitude innovation (not in the report: off for phase2)"}
+    )
+    recovery_after: int = field(
+        default=3,
+        metadata={"min": 0, "max": 100, "doc": "this many mutually consistent gated measurements re-initialise the "
+                                               "attitude from them (lock-out recovery; 0: never)"},
+    )
+    recovery_probability: float = field(
+        default=0.99, metadata={"min": 0.5, "max": 0.999999, "doc": "χ² acceptance of their agreement"}
+    )
+    valid_after_updates: int = field(
+        default=3, metadata={"min": 1, "doc": "the estimate is valid (converged) once this many updates were used..."}
+    )
+    valid_sigma_deg: float = field(
+        default=10.0, metadata={"min": 0.0, "doc": "... and while its attitude 1σ (largest axis) is below this, deg"}
     )
     enabled: bool = field(
         default=True, metadata={"doc": "run the target-attitude filter (the Phase 2 system had none: phase2 false)"}

@@ -67,6 +67,10 @@ class GuidanceConfig:
     aid_loss_backaway_range_m: float = _f(
         20.0, "the blind back-away applies inside this estimated range, m", 0.0, 1000.0
     )
+    # --- acquisition (the target's attitude unknown) ---------------------------------------------
+    acquire_standoff_m: float = _f(
+        25.0, "while the target's attitude is unknown (estimate not valid) hold at least this far, pointing at it, m",
+        0.0, 1000.0)
     # --- thrusters, lens, bookkeeping ------------------------------------------------------------
     min_pulse_s: float = _f(0.01, "shortest thruster pulse, s", 0.0, 0.5)
     max_pulse_s: float = _f(c.CYCLE_DT, "longest pulse (≤ the decision cycle), s", 0.0, c.CYCLE_DT)

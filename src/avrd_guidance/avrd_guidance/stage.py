@@ -4,6 +4,7 @@ from __future__ import annotations
 from typing import Literal
 
 from avrd_common.geometry import Geometry
+from avrd_common.profile import guidance_system
 
 from .config import GuidanceConfig
 from .core.guidance import PaperGuidance
@@ -11,8 +12,9 @@ from .core.oracle import OracleGuidance
 
 
 def make_guidance(guidance: GuidanceConfig, mode: Literal["paper", "oracle"],
-                  profile: Literal["phase3", "phase2"]) -> PaperGuidance | OracleGuidance:
-    """OracleGuidance (truth-fed) or PaperGuidance (estimate-fed), per the scenario's ``guidance_mode``."""
+                  profile: str) -> PaperGuidance | OracleGuidance:
+    """OracleGuidance (truth-fed) or PaperGuidance (estimate-fed), per the scenario's ``guidance_mode``; the
+    profile's guidance law (``modern`` flies the Phase 3 one: avrd_common.profile.GUIDANCE_SYSTEM)."""
     if mode == "oracle":
         return OracleGuidance(guidance, Geometry())
-    return PaperGuidance(guidance, profile, Geometry())
+    return PaperGuidance(guidance, guidance_system(profile), Geometry())

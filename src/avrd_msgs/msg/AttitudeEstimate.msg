@@ -8,3 +8,5 @@ uint32 rejected_total
 float64 nis
 bool valid
 string reason
+bool recovered            # this cycle re-initialised the filter after consistent rejections
+uint32 recoveries_total

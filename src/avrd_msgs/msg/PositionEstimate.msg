@@ -8,3 +8,5 @@ uint32 rejected_total     # measurements refused so far (gate or bad input)
 float64 nis               # normalised innovation squared of this update (NaN if none)
 bool valid
 string reason
+bool recovered            # this cycle re-initialised the filter after consistent rejections
+uint32 recoveries_total

@@ -187,6 +187,8 @@ def _estimate_to_msg(cls, e, n: int):
         nis=float(e.nis),
         valid=bool(e.valid),
         reason=e.reason,
+        recovered=bool(e.recovered),
+        recoveries_total=int(e.recoveries_total),
     )
 
 
@@ -201,6 +203,8 @@ def _estimate_from_msg(cls, m, n: int):
         m.nis,
         m.valid,
         m.reason,
+        m.recovered,
+        m.recoveries_total,
     )
 
 

@@ -3,9 +3,16 @@
 A node is a thin adapter: it takes the validated scenario (one JSON parameter), builds its stage from the
 typed sections it owns (:func:`section`; every default lives in the schema, none here), gates its inputs by
 cycle number (avrd_common.cycle_gate), converts messages (msg_convert) and calls the stage's ``step``.
+
+A node in its own process (``--mode multi``) dies with its runner: :func:`die_with_parent` asks the kernel for
+SIGKILL when the runner goes (``PR_SET_PDEATHSIG``; SIGKILL because a stopped or stuck node must go too, and a
+node holds nothing worth saving: the bag is the runner's), and the spin loop also stops as soon as the parent
+is no longer the runner (the runner may have died before the request was made, or on a system without prctl).
+Before this a SIGKILLed runner left its five nodes publishing, and the next run on that domain recorded them.
 """
 from __future__ import annotations
 
+import ctypes
 import json
 import os
 import signal
@@ -64,14 +71,50 @@ def make_executor(context):
     return EventsExecutor(context=context)
 
 
+PARENT_PID_VAR = "AVRD_PARENT_PID"
+"""Set by the runner in a node process's environment: the pid the node must die with."""
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+SPIN_PERIOD_S = 0.1  # a node in its own process notices a stop request or a dead runner within this
+
+
+def die_with_parent() -> int | None:
+    """Arrange to be SIGKILLed when the runner (``$AVRD_PARENT_PID``) dies; return its pid (None: no runner).
+
+    Exits at once if the runner is already gone (it died between starting us and this call, so no signal
+    would ever come).
+    """
+    raw = os.environ.get(PARENT_PID_VAR)
+    if not raw:
+        return None
+    parent = int(raw)
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    except (OSError, AttributeError):  # not Linux: the spin loop's parent check still stops the node
+        pass
+    if os.getppid() != parent:
+        os._exit(1)
+    return parent
+
+
+def parent_alive(parent: int | None) -> bool:
+    """False once the runner has gone (the node was re-parented); always True for a node without a runner."""
+    return parent is None or os.getppid() == parent
+
+
 def run_standalone(make_node: Callable[..., Node], argv: list[str] | None = None) -> int:
-    """``main()`` of a node in its own process (``--mode multi``): ``python -m pkg.node SCENARIO.json DOMAIN``."""
+    """``main()`` of a node in its own process (``--mode multi``): ``python -m pkg.node SCENARIO.json DOMAIN``
+    (``-`` for SCENARIO.json: read it from stdin, which is how the runner passes it, leaving no file behind)."""
+    parent = die_with_parent()
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 2:
-        print("usage: python -m <node module> SCENARIO.json DOMAIN_ID", file=sys.stderr)
+        print("usage: python -m <node module> SCENARIO.json|- DOMAIN_ID", file=sys.stderr)
         return 2
-    with open(argv[0]) as fh:
-        scenario = json.load(fh)
+    if argv[0] == "-":
+        scenario = json.load(sys.stdin)
+    else:
+        with open(argv[0]) as fh:
+            scenario = json.load(fh)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(argv[1]))
     node = make_node(scenario, context=ctx)
@@ -82,11 +125,11 @@ def run_standalone(make_node: Callable[..., Node], argv: list[str] | None = None
     def _stop(*_):
         stop["flag"] = True
 
-    signal.signal(signal.SIGTERM, _stop)
-    signal.signal(signal.SIGINT, _stop)
+    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+        signal.signal(sig, _stop)
     try:
-        while not stop["flag"] and ctx.ok():
-            executor.spin_once(timeout_sec=0.1)
+        while not stop["flag"] and ctx.ok() and parent_alive(parent):
+            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
     finally:
         executor.shutdown()
         node.destroy_node()

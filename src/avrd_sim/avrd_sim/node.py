@@ -73,6 +73,7 @@ class SimNode(Node):
         self.done = False
         self.final_status: RunStatus | None = None
         self.path: list[np.ndarray] = []
+        self._path_sent = 0  # points of self.path already sent in a segment (viz.path_marker)
         self.cycle = -1
         self._since = time.monotonic()
         self.wall_per_cycle: list[float] = []
@@ -160,8 +161,10 @@ class SimNode(Node):
         self.pub_tf["chase"].publish(viz.transform(t, "primary", "chase", epoch.chase.position, epoch.chase.attitude))
         self.pub_tf["camera"].publish(viz.transform(t, "chase", "camera", self.geometry.camera_offset, (0, 0, 0, 1)))
         self.path.append(epoch.chase.position.copy())
-        if ci.cycle % 5 == 0:
-            self.pub_path.publish(viz.path_marker(t, self.path))
+        if ci.cycle % viz.PATH_EVERY_CYCLES == 0 and len(self.path) > 1:
+            segment = self.path[max(self._path_sent - 1, 0):]  # from the previous segment's last point: they join
+            self.pub_path.publish(viz.path_marker(t, segment, ci.cycle // viz.PATH_EVERY_CYCLES))
+            self._path_sent = len(self.path)
         self.pub_clock.publish(Clock(clock=mc.stamp(self.truth.t)))
         self.pub_status.publish(self._status("running"))
 

@@ -81,8 +81,21 @@ def scene_markers(g: geo.Geometry, t: float = 0.0) -> MarkerArray:
     return MarkerArray(markers=ms)
 
 
-def path_marker(t: float, points: list[np.ndarray]) -> Marker:
-    m = _marker("path", 0, "primary", Marker.LINE_STRIP, (0.3, 0.8, 1.0, 1.0), (0.15, 0.0, 0.0))
+PATH_EVERY_CYCLES = 5
+"""The chase's path is published every this many cycles (and once, whole, at the end of the run)."""
+
+
+def path_marker(t: float, points: list[np.ndarray], marker_id: int = 0) -> Marker:
+    """A LINE_STRIP of ``points`` in the primary frame, namespace ``path``.
+
+    The sim sends the path as *segments*: every :data:`PATH_EVERY_CYCLES` cycles the points since the previous
+    segment (its last point repeated, so the strips join) under a fresh ``marker_id`` (1, 2, ...), which a viewer
+    keeps beside the earlier ones, and at the end the whole path once under id 0. The bag grows linearly with the
+    run: re-sending the whole path every 5 cycles made it grow with the square of the run's length (14.4 of
+    29.7 MB at 3000 s, issue 12). After a seek, Foxglove shows the segments from there on; the final message
+    holds the whole path.
+    """
+    m = _marker("path", marker_id, "primary", Marker.LINE_STRIP, (0.3, 0.8, 1.0, 1.0), (0.15, 0.0, 0.0))
     m.header.stamp = stamp(t)
     m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in points]
     return m

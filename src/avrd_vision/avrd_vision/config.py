@@ -21,9 +21,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
+from avrd_common import constants as c
 from avrd_common.schema import ConfigError
 
 CameraProfileName = Literal["broadcast", "line128"]
+SensorModelName = Literal["paper", "modern"]
 
 
 @dataclass(frozen=True)
@@ -32,6 +34,31 @@ class VisionConfig:
 
     camera: CameraProfileName = field(
         default="broadcast", metadata={"doc": "broadcast (640×480, Phase 3) | line128 (170×128, Phase 2)"}
+    )
+    sensor_model: SensorModelName = field(
+        default="paper",
+        metadata={"doc": "paper: the 1984 video chain's image errors, calibrated to Table IV-1 (core/video_errors.py), "
+                         "with the report's R | modern: the sub-pixel camera, with its fitted R"},
+    )
+    reported_noise: Literal["sensor", "paper", "paper_angle", "table", "modern", "geometric"] = field(
+        default="sensor",
+        metadata={"doc": "the R attached to each measurement: the sensor model's own (sensor: the report's for "
+                         "paper, the fitted curves for modern), or a named one: paper (eq [19]-[20], [30]-[33], v "
+                         "on the error quaternion as listed), paper_angle (the same with v read as the angle's "
+                         "variance, as Table IV-1 suggests), table (Table IV-1's own σ², log-log in range), "
+                         "modern (the fitted curves), geometric (σ² (HᵀH)⁻¹ of the solution's own geometry with "
+                         "the modern camera's fitted centroid σ)"},
+    )
+    noise_range: Literal["estimated", "measured"] = field(
+        default="estimated",
+        metadata={"doc": "the range R's curves are evaluated at: estimated, the position filter's prediction |x̂| "
+                         "(ATMCOV's r; chosen for ESTCOV's RANGE too: a measured range makes R depend on the "
+                         "measurement's own error, so a short one claims a small R and pulls the filter short) | "
+                         "measured, the solution's own (ATITUD's range); the measured one is used until the "
+                         "filter has a valid estimate"},
+    )
+    imu_attitude_sigma_deg: float = field(
+        default=0.01, metadata={"min": 0.0, "doc": "IMU attitude noise the geometric R includes, 1σ per axis, deg"}
     )
     clutter: bool = field(default=False, metadata={"doc": "draw a dim, textured sunlit target silhouette"})
     sensor_width_m: float = field(default=8.8e-3, metadata={"min": 1e-4, "max": 0.1, "doc": "sensor width, m"})
@@ -87,6 +114,12 @@ class VisionConfig:
     motion_compensation: bool = field(
         default=True, metadata={"doc": "shift lamps 1 and 3 to the 4th-flash epoch using the repeated lamp 2"}
     )
+    motion_model: Literal["centre_lamp", "predicted"] = field(
+        default="centre_lamp",
+        metadata={"doc": "centre_lamp: DOCK's shift by the repeated lamp 2's drift (the report) | predicted: each "
+                         "lamp moved to the epoch with the position filter's velocity, the IMU rate and the target "
+                         "rate, from a first solution (removes the range-closing bias; core/motion.py)"},
+    )
     mprove_passes: int = field(default=2, metadata={"min": 0, "max": 20, "doc": "MPROVE Newton-Raphson passes"})
     mprove_max_passes: int = field(
         default=6, metadata={"min": 0, "max": 50, "doc": "extra passes while the residual exceeds newton_tol_px"}
@@ -107,8 +140,13 @@ class VisionConfig:
     prior_max_age_s: float = field(
         default=10.0, metadata={"min": 0.0, "doc": "an older last attitude is not used as a prior, s"}
     )
+    target_inertia_diag: tuple[float, float, float] = field(
+        default=c.TARGET_INERTIA_DIAG,
+        metadata={"min": 1e-9, "doc": "target inertia the pose prediction assumes (ININV⁻¹), kg·m²"},
+    )
     yz_constant: float = field(
-        default=0.016, metadata={"min": 0.0, "max": 10.0, "doc": "V2 constant, eq [31] (text .016, listing .0016), m²"}
+        default=0.016,
+        metadata={"min": 0.0, "max": 10.0, "doc": "V2 constant of the paper R, eq [31] (text .016, listing .0016), m²"},
     )
 
     def validate(self, path: str) -> None:

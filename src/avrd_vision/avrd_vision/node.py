@@ -1,6 +1,7 @@
 """vision_node: camera + lamp centroids + image interpretation for each cycle (VisionStage).
 
-Gates cycle k on its truth (and, with the attitude filter, on the estimate of cycle k−1: the pose prior),
+Gates cycle k on its truth and on the filters' estimates of cycle k−1 (the pose prior; the attitude filter's when
+it runs),
 publishes the measurement first (it is on the lockstep path), then the centroids and — every
 ``run.image_every_cycles`` cycles — one PNG image of the 4th flash with its CameraInfo.
 """
@@ -18,7 +19,7 @@ from avrd_common.cycle_gate import CycleGate
 from avrd_common.run_config import RunConfig
 from avrd_common.types import VisionInput
 from avrd_common.wiring import Wiring
-from avrd_msgs.msg import AttitudeEstimate, CycleTruth, LampCentroids, NavMeasurement
+from avrd_msgs.msg import AttitudeEstimate, CycleTruth, LampCentroids, NavMeasurement, PositionEstimate
 from avrd_ros import msg_convert as mc
 from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section
 
@@ -44,11 +45,15 @@ class VisionNode(Node):
             self.gate.put("prior", 0, None)
             self.create_subscription(AttitudeEstimate, tp.ATTITUDE_ESTIMATE,
                                      lambda m: self.gate.put("prior", m.cycle + 1, m), q)
+        self.gate.put("pos_prior", 0, None)
+        self.create_subscription(PositionEstimate, tp.POSITION_ESTIMATE,
+                                 lambda m: self.gate.put("pos_prior", m.cycle + 1, m), q)
 
     def _process(self, cycle: int, inputs: dict[str, Any]) -> None:
         ci = mc.cycle_from_msg(inputs["truth"])
-        prior = inputs.get("prior")
-        out = self.stage.step(VisionInput(ci, mc.attitude_from_msg(prior) if prior is not None else None))
+        prior, pos_prior = inputs.get("prior"), inputs["pos_prior"]
+        out = self.stage.step(VisionInput(ci, mc.attitude_from_msg(prior) if prior is not None else None,
+                                          mc.position_from_msg(pos_prior) if pos_prior is not None else None))
         self.pub_meas.publish(mc.measurement_to_msg(out.measurement))
         self.pub_centroids.publish(mc.centroids_to_msg(out.measurement, [f.chase.t for f in ci.flashes]))
         if out.image is not None:

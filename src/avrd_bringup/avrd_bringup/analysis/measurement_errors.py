@@ -21,12 +21,16 @@ For each range and trial (choices, the report does not say how its table was mad
   degrees, ~1 m) then dominate the attitude and position RMS. "gross_fraction" (an extra key) counts valid trials with
   an attitude error above 10°.
 
-Errors: position error in chase axes, A_c (x̂ − x): "x_sigma_m" is the RMS along chase x, "yz_sigma_m" the
-RMS over chase y and z; attitude error the rotation vector of q_true* ⊙ q_meas, "attitude_sigma_deg" its
-RMS per axis. RMS, not std, so biases count. Only valid measurements enter the statistics.
+Errors: position error in chase axes, A_c (x̂ − x), along chase x ("x_…") and over chase y and z ("yz_…");
+attitude error the rotation vector of q_true* ⊙ q_meas, per axis ("attitude_…"). Only valid measurements enter
+the statistics. Two per column: ``*_sigma_*`` is the robust 1σ, 1.4826 × the median of |error| (about zero, so
+biases count; equal to σ for zero-mean Gaussian errors), what Table IV-1's "1σ" is compared with; ``*_rms_*``
+the RMS, which a few wrong-branch picks (``gross_fraction``) can dominate: with 200 trials one gross attitude
+error of 60° at 100 m doubles it, so it is unusable to calibrate or to compare with, but it is reported.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -35,23 +39,25 @@ from scipy.spatial.transform import Rotation
 
 from avrd_common.constants import LENS_SWITCH_RANGE
 from avrd_common.geometry import Geometry
-from avrd_common.quaternion import conj, dcm, qmul
+from avrd_common.noise_models import TABLE_IV_1
+from avrd_common.quaternion import canonical, conj, dcm, qmul
 from avrd_common.types import Lens, VisionInput
 from avrd_vision.config import VisionConfig
+from avrd_vision.core.interpretation.covariance import pose_covariance
 from avrd_vision.core.pipeline import VisionStage
+from avrd_vision.core.video_errors import VideoErrorModes
 from avrd_vision.scenes import place_chase, static_cycle
 
-PAPER = {  # range: (x, y/z, attitude) 1σ, Table IV-1
-    10: (0.141, 0.100, 0.362),
-    25: (0.318, 0.0964, 0.628),
-    50: (1.76, 0.303, 0.941),
-    100: (9.80, 0.970, 1.85),
-    286: (117.0, 6.32, 9.33),
-}
+PAPER = TABLE_IV_1  # range: (x m, y/z m, attitude deg) 1σ
 
 
 def _rms(values: list[float]) -> float:
     return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
+
+
+def _sigma(values: list[float]) -> float:
+    """Robust 1σ about zero: 1.4826 · median |e| (module docstring)."""
+    return float(1.482602218505602 * np.median(np.abs(values))) if len(values) else float("nan")
 
 
 def measure_errors(
@@ -60,26 +66,38 @@ def measure_errors(
     seed: int = 0,
     ranges: Sequence[float] = (10, 25, 50, 100, 286),
     *,
+    sensor: str = "paper",
     config: VisionConfig | None = None,
     geometry: Geometry | None = None,
     pointing_sigma_frac: float = 0.15,
     prior_sigma_deg: float | None = 5.0,
+    video_modes: VideoErrorModes | None = None,
 ) -> list[dict]:
-    """Table IV-1 rows for one camera profile (module docstring for the procedure and the statistics)."""
+    """Table IV-1 rows for one camera profile and sensor model (module docstring for the procedure).
+
+    ``video_modes`` overrides the paper model's calibrated error sizes (the calibration itself uses it).
+    """
     if camera not in ("broadcast", "line128"):
         raise ValueError(f"unknown camera profile {camera!r}")
+    if sensor not in ("paper", "modern"):
+        raise ValueError(f"unknown sensor model {sensor!r}")
     if trials < 1:
         raise ValueError("trials must be ≥ 1")
-    cfg = replace(config or VisionConfig(), camera=camera)  # type: ignore[arg-type]
+    # the harness chooses among pose solutions with an angular prior: the R a measurement carries plays no part
+    # (so the modern sensor can be measured before its R is fitted)
+    cfg = replace(config or VisionConfig(), camera=camera, sensor_model=sensor,  # type: ignore[arg-type]
+                  reported_noise="paper")
     geo = geometry or Geometry()
     rows = []
     for k, range_m in enumerate(ranges):
         lens: Lens = "long" if range_m > LENS_SWITCH_RANGE else "short"
         geo_rng = np.random.default_rng(np.random.SeedSequence([seed, k, 1]))
         ex, eyz, eatt = [], [], []
+        nees_px: list[float] = []
         n_valid = n_gross = 0
         for trial in range(trials):
-            pipe = VisionStage(cfg, geo, seed=int(np.random.SeedSequence([seed, k, 2, trial]).generate_state(1)[0]))
+            pipe = VisionStage(cfg, geo, seed=int(np.random.SeedSequence([seed, k, 2, trial]).generate_state(1)[0]),
+                               video_modes=video_modes)
             half_fov = np.radians(min(pipe.camera(lens).half_fov_h_deg, pipe.camera(lens).half_fov_v_deg))
             x, q_c, q_t = place_chase(float(range_m), geo, half_fov, pointing_sigma_frac, geo_rng)
             cycle = static_cycle(x, q_c, q_t, lens, cycle=trial)
@@ -95,19 +113,35 @@ def measure_errors(
             eyz.extend(e_body[1:])
             err = np.degrees(Rotation.from_quat(qmul(conj(q_t), meas.target_attitude)).as_rotvec())
             eatt.extend(err)
-            n_gross += bool(np.linalg.norm(err) > 10.0)
+            gross = bool(np.linalg.norm(err) > 10.0)
+            n_gross += gross
+            unit = pose_covariance(x, q_t, q_c, geo, pipe.camera(lens).focal_m,
+                                   pipe.camera(lens).pixel_m, 1.0)  # per px²: the geometric R's shape
+            if unit is not None and not gross:
+                e6 = np.concatenate([meas.chase_position - x, canonical(qmul(conj(q_t), meas.target_attitude))[:3]])
+                c6 = np.zeros((6, 6))
+                c6[:3, :3], c6[3:, 3:] = unit[0], unit[1][:3, :3]
+                try:
+                    nees_px.append(float(e6 @ np.linalg.solve(c6, e6)))
+                except np.linalg.LinAlgError:
+                    pass
         paper = PAPER.get(int(round(range_m)), (float("nan"),) * 3)
         rows.append(
             {
                 "range_m": float(range_m),
-                "x_sigma_m": _rms(ex),
-                "yz_sigma_m": _rms(eyz),
-                "attitude_sigma_deg": _rms(eatt),
+                "x_sigma_m": _sigma(ex),
+                "yz_sigma_m": _sigma(eyz),
+                "attitude_sigma_deg": _sigma(eatt),
+                "x_rms_m": _rms(ex),
+                "yz_rms_m": _rms(eyz),
+                "attitude_rms_deg": _rms(eatt),
                 "valid_fraction": n_valid / trials,
                 "paper_x_sigma_m": paper[0],
                 "paper_yz_sigma_m": paper[1],
                 "paper_attitude_sigma_deg": paper[2],
                 "gross_fraction": n_gross / n_valid if n_valid else float("nan"),
+                # the centroid σ that makes the errors consistent with σ² (HᵀH)⁻¹ at the true pose (6 dof)
+                "centroid_sigma_px": math.sqrt(float(np.mean(nees_px)) / 6.0) if nees_px else float("nan"),
             }
         )
     return rows

@@ -1,10 +1,17 @@
-"""``./avrd campaign``: its options, the command (run, report, print) and its exit status."""
+"""``./avrd campaign``: its options, the command (run, report, print) and its exit status.
+
+Exit status: 0 done (whatever the outcomes), 2 bad input (nothing started), 1 interrupted (Ctrl-C, SIGTERM or SIGHUP:
+one line saying how many runs are recorded and how to resume; no traceback).
+"""
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import json
 import pathlib
+import signal
 import sys
+import threading
 
 from .driver import run_campaign
 from .plan import ENGINES, CampaignInputError
@@ -28,25 +35,64 @@ def add_arguments(p) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on the last line")
 
 
-def main(args) -> int:
-    """``./avrd campaign``: 0 done (whatever the outcomes), 2 bad input (nothing started)."""
-    out = getattr(args, "out", None) or pathlib.Path("campaigns") / dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+@contextlib.contextmanager
+def _stop_signals_interrupt():
+    """SIGTERM and SIGHUP stop a campaign the way Ctrl-C does (KeyboardInterrupt in the main thread), so the
+    cluster is closed and the message printed whatever stopped it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGHUP)}
     try:
-        result = run_campaign(
-            args.profiles, args.rates, args.axes, args.runs, out, workers=args.workers,
-            scheduler=getattr(args, "scheduler", None), campaign_seed=getattr(args, "seed", 0) or 0,
-            time_limit_s=getattr(args, "time_limit", 400.0), engine=getattr(args, "engine", "graph"),
-            keep_bags=bool(getattr(args, "keep_bags", False)),
-            run_timeout_s=getattr(args, "run_timeout", None) or 300.0,
-            progress=not getattr(args, "no_progress", False))
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
+def _recorded(out: pathlib.Path) -> int:
+    try:
+        return sum(1 for line in (out / "results.jsonl").read_text().splitlines() if line.strip())
+    except OSError:
+        return 0
+
+
+def main(args) -> int:
+    """``./avrd campaign``: 0 done (whatever the outcomes), 2 bad input (nothing started), 1 interrupted."""
+    from ..cli.args import caller_path
+
+    out = caller_path(args.out) if getattr(args, "out", None) else \
+        pathlib.Path("campaigns") / dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    try:
+        with _stop_signals_interrupt():
+            result = _run(args, out)
     except CampaignInputError as exc:
         print(f"avrd: bad input: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as exc:
+        how = str(exc) or "Ctrl-C"
+        print(f"\navrd: campaign interrupted ({how}): {_recorded(out)} runs recorded in {out / 'results.jsonl'}; "
+              "run the same command again to resume", file=sys.stderr)
+        return 1
     result["report"] = _build_report(result["out_dir"])
     print_summary(result, file=sys.stderr if args.json else sys.stdout)
     if args.json:
         print(json.dumps(result, default=str))
     return 0
+
+
+def _run(args, out: pathlib.Path) -> dict:
+    return run_campaign(
+        args.profiles, args.rates, args.axes, args.runs, out, workers=args.workers,
+        scheduler=getattr(args, "scheduler", None), campaign_seed=getattr(args, "seed", 0) or 0,
+        time_limit_s=getattr(args, "time_limit", 400.0), engine=getattr(args, "engine", "graph"),
+        keep_bags=bool(getattr(args, "keep_bags", False)),
+        run_timeout_s=getattr(args, "run_timeout", None) or 300.0,
+        progress=not getattr(args, "no_progress", False))
 
 
 def _build_report(out_dir: str) -> str | None:

@@ -6,6 +6,14 @@ each row to ``DIR/results.jsonl`` as it completes (flushed and fsynced), so a cr
 flight; a restart with the same ``DIR`` skips every run_id already there (:mod:`.store`). A progress bar on
 stderr shows runs done, docked so far and the ETA. :func:`throughput` is the ``./avrd bench`` figure of a tiny
 campaign.
+
+Interruption and clean-up (issue 12): the local cluster's processes are started with SIGINT ignored, so a Ctrl-C in
+the terminal (which signals the whole process group) reaches only the driver, which stops submitting, closes the
+cluster and lets :class:`KeyboardInterrupt` go to the CLI (one line, no traceback; the rows already written stay,
+a rerun resumes). The cluster's scratch space (``dask-scratch-space``) lives in a temporary directory removed when
+the cluster closes. A ``--scheduler`` address is checked for its form and probed with a plain TCP connection
+(:data:`PROBE_TIMEOUT_S`) before Dask is asked to connect, so a refused or unreachable address fails in about a
+second with one message instead of Dask's 10 s retry and traceback.
 """
 from __future__ import annotations
 
@@ -15,7 +23,10 @@ import os
 import pathlib
 import platform
 import shlex
+import signal
+import socket
 import tempfile
+import threading
 import time
 from collections.abc import Iterable, Sequence
 from typing import Any
@@ -43,18 +54,44 @@ from .summary import cell_summary, memory_profile
 from .task import _failed_row, execute
 
 CONNECT_TIMEOUT_S = 5.0
+PROBE_TIMEOUT_S = 2.0
+SCHEMES = ("tcp", "tls")
+
+
+def _scheduler_address(scheduler: Any) -> tuple[str, int]:
+    """``(host, port)`` of a ``tcp://host:port`` (or ``tls://``) address, or CampaignInputError saying why not."""
+    example = "expected an address such as tcp://127.0.0.1:8786"
+    if not isinstance(scheduler, str) or not scheduler.strip():
+        raise CampaignInputError(f"scheduler: {example}, got {scheduler!r}")
+    text = scheduler.strip()
+    shown = text if len(text) <= 80 else text[:77] + "..."
+    scheme, sep, rest = text.partition("://")
+    if not sep or scheme not in SCHEMES:
+        raise CampaignInputError(f"scheduler: {example} (scheme {' or '.join(SCHEMES)}), got {shown!r}")
+    host, colon, port_text = rest.rstrip("/").rpartition(":")
+    host = host.strip("[]")
+    if not colon or not host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise CampaignInputError(f"scheduler: {example} (a host and a port 1-65535), got {shown!r}")
+    return host, int(port_text)
 
 
 def _connect(scheduler: str, timeout: float = CONNECT_TIMEOUT_S):
     from distributed import Client
 
-    if not isinstance(scheduler, str) or not scheduler.strip():
-        raise CampaignInputError(f"scheduler: expected an address such as tcp://host:8786, got {scheduler!r}")
+    host, port = _scheduler_address(scheduler)
+    try:  # fail fast: a refused port answers at once, a dead host within the probe timeout
+        socket.create_connection((host, port), timeout=PROBE_TIMEOUT_S).close()
+    except OSError as exc:
+        if isinstance(exc, TimeoutError):
+            reason = f"no answer within {PROBE_TIMEOUT_S:g} s"
+        else:
+            reason = exc.strerror or type(exc).__name__
+        raise CampaignInputError(f"scheduler: cannot reach {scheduler!r} ({reason})") from None
     try:
         return Client(scheduler, timeout=timeout, set_as_default=False)
-    except Exception as exc:  # OSError, TimeoutError, ValueError (bad address) ...
+    except Exception as exc:  # something answers on that port but it is not a Dask scheduler
         raise CampaignInputError(f"scheduler: cannot connect to {scheduler!r} within {timeout:g} s "
-                                 f"({type(exc).__name__}: {exc})") from None
+                                 f"({type(exc).__name__}: {' '.join(str(exc).split())[:200]})") from None
 
 
 def _machine() -> dict[str, Any]:
@@ -183,24 +220,28 @@ def run_campaign(
     bar = _ProgressBar(len(specs), len(done_rows), sum(r.get("outcome") == Outcome.DOCKED for r in done_rows),
                        progress)
     cluster = None
+    scratch: tempfile.TemporaryDirectory | None = None
     runs_started = runs_finished = None
     try:
         if todo:
             if client is None:
-                cluster, client = _local_cluster(workers)
+                scratch = tempfile.TemporaryDirectory(prefix="avrd-dask-")
+                cluster, client = _local_cluster(workers, scratch.name)
             runs_started = time.monotonic()
             new_rows = _execute_all(client, todo, results, bar)
             runs_finished = time.monotonic()
     finally:
-        bar.close()
-        if cluster is not None:
-            with contextlib.suppress(Exception):
-                client.close()
-            with contextlib.suppress(Exception):
-                cluster.close()
-        elif client is not None:
-            with contextlib.suppress(Exception):
-                client.close()
+        with _sigint_ignored():  # a second Ctrl-C must not leave the cluster's processes running
+            bar.close()
+            if client is not None:
+                with contextlib.suppress(Exception):
+                    client.close()
+            if cluster is not None:
+                with contextlib.suppress(Exception):
+                    cluster.close()
+            if scratch is not None:
+                with contextlib.suppress(OSError):
+                    scratch.cleanup()
     wall = round(time.monotonic() - started_wall, 3)
     meta.update(finished=_now(), wall_time_s=wall)
     _write_json(out / CAMPAIGN, meta)
@@ -218,13 +259,32 @@ def run_campaign(
     }
 
 
-def _local_cluster(workers: int):
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored in this block (main thread only; elsewhere a no-op). Processes started inside inherit the
+    ignored disposition across exec, and Python (and asyncio) then install no KeyboardInterrupt handler in them."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _local_cluster(workers: int, local_directory: str | None = None):
+    """A process cluster whose processes ignore SIGINT (see the module docstring) and keep their scratch space
+    in ``local_directory``."""
     import logging
 
+    import dask
     from distributed import Client, LocalCluster
 
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    settings = {"temporary-directory": local_directory} if local_directory else {}
+    with _sigint_ignored(), dask.config.set(settings):  # the scheduler's scratch space too, not only the workers'
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR, local_directory=local_directory)
     return cluster, Client(cluster, set_as_default=False)
 
 

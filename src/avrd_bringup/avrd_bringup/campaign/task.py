@@ -14,6 +14,9 @@ Choices where nothing else decides:
   ``status: "timeout"`` (outcome null, metrics of the partial run kept for graph runs). A task stuck in C
   code cannot be interrupted this way (not seen in practice).
 * ``out_dir`` must be on a filesystem the workers share (trajectories are written by the workers).
+* Without ``keep_bags`` a graph run's bag goes to a scratch directory (``$TMPDIR/avrd-<run_id>-*``) that is
+  removed once the trajectory is extracted; when the run fails there (the bag cannot be read, the extraction
+  raises), the directory is kept and named in the row's error, since the bag is then the evidence.
 * Rows carry three keys beyond the shared format: ``engine``, ``scenario`` and ``detail`` (the runner's
   reason for an aborted run). The outcome is the plain string of an :class:`avrd_common.outcomes.Outcome`.
 """
@@ -45,6 +48,10 @@ METRICS = ("sim_time_s", "fuel_used_kg", "misalignment_deg", "closing_speed_mps"
 
 class RunTimeout(Exception):
     """A run exceeded ``run_timeout_s`` of wall time."""
+
+
+class ScratchKept(RuntimeError):
+    """A graph run failed after writing its bag to scratch; the message names the directory kept."""
 
 
 class _Watchdog:
@@ -111,10 +118,15 @@ def _run_graph(spec: RunSpec, sc, meta: dict[str, Any]) -> tuple[RunResult, dict
         meta = dict(meta, outcome=_outcome_text(result.outcome))
         traj = tj.from_bag(bag_dir, meta) if (bag_dir / "metadata.yaml").exists() or any(bag_dir.glob("*.mcap")) \
             else None
-        return result, traj, timed_out
-    finally:
+    except BaseException as exc:
+        if scratch is not None and bag_dir.exists() and isinstance(exc, Exception):  # keep the evidence, say where
+            raise ScratchKept(f"{type(exc).__name__}: {exc} (bag kept in {scratch})") from exc
         if scratch is not None:
             shutil.rmtree(scratch, ignore_errors=True)
+        raise
+    if scratch is not None:
+        shutil.rmtree(scratch, ignore_errors=True)
+    return result, traj, timed_out
 
 
 def _run_pure(spec: RunSpec, sc, meta: dict[str, Any]) -> tuple[RunResult, dict | None, bool]:

@@ -7,26 +7,53 @@ analyses and the bench take plain arguments and a Scenario, never argparse objec
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
+import threading
 
 from avrd_common.schema import ConfigError
 
-from . import analysis, bench, campaign, run, scenarios
+from . import analysis, bench, campaign, replay, run, scenarios, soak
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="avrd", description="Autonomous video rendezvous and docking (MCR-84-502).")
     sub = ap.add_subparsers(dest="command", required=True)
-    for module in (run, scenarios, bench, analysis, campaign):
+    for module in (run, scenarios, bench, analysis, campaign, replay, soak):
         module.add_parser(sub)
     sub.add_parser("test", help="the whole test suite (handled by the ./avrd script: pytest)")
     return ap
 
 
+@contextlib.contextmanager
+def _stop_on_signals():
+    """SIGTERM and SIGHUP stop a command the way Ctrl-C does (KeyboardInterrupt: one line, status 1) instead of
+    killing it wherever it is; a run replaces these with its own handlers while the graph is up (runner.py), and
+    so does a campaign. Main thread only (a test may call main() from another)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.func(args)
+        with _stop_on_signals():
+            return args.func(args)
     except ConfigError as exc:
         print(f"avrd: bad input: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # before or after a run (a run itself stops cleanly on Ctrl-C): no traceback
+        print("\navrd: interrupted", file=sys.stderr)
+        return 1

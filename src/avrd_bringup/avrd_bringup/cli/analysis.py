@@ -15,20 +15,39 @@ from typing import Any
 
 import numpy as np
 
+from avrd_common.profile import PROFILES
+
 from .args import add_scenario_args, scenario_from_args
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("measure-errors", help="Table IV-1: image-interpretation errors at 10-286 m vs the paper")
     p.add_argument("--camera", choices=["broadcast", "line128"], default="broadcast")
+    p.add_argument("--sensor", choices=["paper", "modern"], default="paper",
+                   help="paper: the 1984 video chain calibrated to Table IV-1; modern: the sub-pixel camera")
     p.add_argument("--trials", type=int, default=200, help="random placements per range")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_measure_errors)
-    p = sub.add_parser("filter-check", help="NEES/NIS consistency of both filters over seeded runs")
-    p.add_argument("--runs", type=int, default=100, help="seeded runs (at least 50)")
-    p.add_argument("--cycles", type=int, default=120)
+    p = sub.add_parser("fit-sensor-models", help="calibrate the paper sensor to Table IV-1, fit the modern sensor's R")
+    p.add_argument("--trials", type=int, default=200, help="random placements per range")
+    p.add_argument("--only", choices=["paper", "modern"], default=None, help="fit one model only")
+    p.add_argument("--out", default="docs/results/sensor-models", help="report directory (fit.md, fit.png)")
+    p.set_defaults(func=cmd_fit_sensor_models)
+    p = sub.add_parser("filter-check", help="NEES/NIS consistency of both filters: matched Monte Carlo, or closed loop")
+    p.add_argument("--closed-loop", dest="closed_loop", action="store_true",
+                   help="judge the filters in closed loop: real dockings with the real sensor (estimate vs truth)")
+    p.add_argument("--runs", type=int, default=None,
+                   help="seeded runs (matched check: at least 50, default 100; closed loop: per cell, default 3)")
+    p.add_argument("--cycles", type=int, default=120, help="matched check: cycles per run")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--profile", choices=PROFILES, default="phase3", help="closed loop: the system")
+    p.add_argument("--rates", default="1000,3000", help="closed loop: tumble rates, deg/h")
+    p.add_argument("--axes", default="pitch,yaw", help="closed loop: tumble axes")
+    p.add_argument("--sensor", choices=["paper", "modern"], default=None, help="closed loop: vision.sensor_model")
+    p.add_argument("--engine", choices=["pure", "graph"], default="pure", help="closed loop: pure cores or ROS graph")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="closed loop: a scenario override (repeatable)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_filter_check)
     p = sub.add_parser("batch", help="seeded runs one after another over rates x axes; success, median time, fuel")
@@ -62,19 +81,21 @@ def cmd_measure_errors(args: argparse.Namespace) -> int:
         print("avrd: bad input: --trials must be ≥ 2 (a standard deviation needs two samples)", file=sys.stderr)
         return 2
     t = time.perf_counter()
-    rows = measure_errors(camera=args.camera, trials=args.trials, seed=args.seed)
+    rows = measure_errors(camera=args.camera, trials=args.trials, seed=args.seed, sensor=args.sensor)
     wall = time.perf_counter() - t
     if args.json:
         print(
             json.dumps(
                 _json_safe(
-                    {"camera": args.camera, "trials": args.trials, "seed": args.seed, "wall_time_s": wall, "rows": rows}
+                    {"camera": args.camera, "sensor": args.sensor, "trials": args.trials, "seed": args.seed,
+                     "wall_time_s": wall, "rows": rows}
                 )
             )
         )
         return 0
     print(
-        f"Table IV-1, measurement errors (1σ), camera {args.camera}, {args.trials} trials per range, seed {args.seed}"
+        f"Table IV-1, measurement errors (1σ), camera {args.camera}, sensor {args.sensor}, {args.trials} trials per "
+        f"range, seed {args.seed}"
     )
     print(
         f"{'range m':>8s} | {'x ours':>8s} {'paper':>7s} {'ratio':>6s} | {'y/z ours':>8s} {'paper':>7s} {'ratio':>6s}"
@@ -98,8 +119,11 @@ def cmd_measure_errors(args: argparse.Namespace) -> int:
 
 # --- filter consistency --------------------------------------------------------------------------
 def cmd_filter_check(args: argparse.Namespace) -> int:
+    if args.closed_loop:
+        return _closed_loop_check(args)
     from ..analysis.filter_check import run_filter_check
 
+    args.runs = 100 if args.runs is None else args.runs
     if args.runs < 2 or args.cycles < 20:
         print("avrd: bad input: --runs must be ≥ 2 and --cycles ≥ 20", file=sys.stderr)
         return 2
@@ -136,6 +160,71 @@ def cmd_filter_check(args: argparse.Namespace) -> int:
         f"  time per cycle: position filter {1e3 * out['pos_time_per_cycle_s']:.3f} ms, "
         f"attitude filter {1e3 * out['att_time_per_cycle_s']:.3f} ms   ({out['wall_time_s']:.1f} s)"
     )
+    return 0
+
+
+def _closed_loop_check(args: argparse.Namespace) -> int:
+    from avrd_common.seeds import derive_seed
+
+    from ..analysis.consistency import closed_loop_check
+    from ..campaign.plan import AXES, CampaignInputError, parse_names, parse_rates
+    from ..scenario import load
+
+    runs = 3 if args.runs is None else args.runs
+    try:
+        rates, axes = parse_rates(args.rates), parse_names(args.axes, AXES, "axes")
+        if runs < 1:
+            raise CampaignInputError("runs: must be >= 1")
+    except CampaignInputError as exc:
+        print(f"avrd: bad input: {exc}", file=sys.stderr)
+        return 2
+    sets = list(args.overrides) + ([f"vision.sensor_model={args.sensor}"] if args.sensor else [])
+    cells = [({"profile": args.profile, "axis": a, "rate_deg_h": r},
+              load("nominal", sets + [f"target.tumble_axis={a}", f"target.tumble_rate_deg_h={r}",
+                                      "run.time_limit_s=400"],
+                   seed=derive_seed(args.seed, "closed-loop", args.profile, a, r, k), profile=args.profile))
+             for a in axes for r in rates for k in range(runs)]  # every scenario validated before any runs
+    t = time.perf_counter()
+    def show(row: dict) -> None:
+        inside = row["inside_3sigma_fraction"]
+        print(f"  {row['axis']:5s} {row['rate_deg_h']:6.0f} seed {row['seed']}: {row['outcome']}, inside 3σ "
+              f"{'—' if inside is None else f'{100 * inside:.1f} %'}, mean NIS position {row['mean_nis_position']}",
+              file=sys.stderr, flush=True)
+
+    out = closed_loop_check(cells, args.engine, progress=show)
+    out = _json_safe(out)
+    out["wall_time_s"] = time.perf_counter() - t
+    out["settings"] = {"profile": args.profile, "rates": rates, "axes": axes, "runs": runs, "engine": args.engine,
+                       "sensor": args.sensor, "overrides": args.overrides, "seed": args.seed}
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"Closed-loop consistency, profile {args.profile}, sensor {args.sensor or '(profile default)'}, "
+          f"{len(cells)} runs ({args.engine} engine)")
+    for name, block in [("pooled", out["pooled"])] + [(f"{c['axis']} {c['rate_deg_h']:.0f} deg/h", c)
+                                                       for c in out["cells"]]:
+        line = [f"  {name:18s}"]
+        for key in ("pos_nis", "att_nis", "pos_nees", "att_nees"):
+            v, band = block.get(key), block.get(f"{key}_band")
+            line.append(f"{key} {'—' if v is None else f'{v:.2f}'}"
+                        + ("" if band is None else f" [{band[0]:.2f}, {band[1]:.2f}]"))
+        pin = block.get("pos_inside_3sigma")
+        line.append(f"inside 3σ {'—' if pin is None else f'{100 * pin:.1f} %'}")
+        print("  ".join(line))
+    return 0
+
+
+def cmd_fit_sensor_models(args: argparse.Namespace) -> int:
+    import pathlib
+
+    from ..analysis.sensor_fit import run
+
+    if args.trials < 20:
+        print("avrd: bad input: --trials must be ≥ 20", file=sys.stderr)
+        return 2
+    which = (args.only,) if args.only else ("paper", "modern")
+    path = run(args.trials, pathlib.Path(args.out), which, progress=lambda m: print(m, file=sys.stderr, flush=True))
+    print(path)
     return 0
 
 

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import argparse
-import pathlib
 import sys
 
 
@@ -14,15 +13,16 @@ def add_parser(sub) -> None:
     add_arguments(p)
     p.set_defaults(func=campaign_main)
     p = sub.add_parser("report", help="markdown report with PNG figures from a campaign directory")
-    p.add_argument("dir", help="campaign output directory (holds results.jsonl)")
+    p.add_argument("dir", help="campaign output directory (holds results.jsonl; relative to where you are)")
     p.set_defaults(func=cmd_report)
 
 
 def cmd_report(args: argparse.Namespace) -> int:
     from ..report import build_report
+    from .args import caller_path
 
     try:
-        path = build_report(pathlib.Path(args.dir))
+        path = build_report(caller_path(args.dir))
     except ValueError as exc:
         print(f"avrd: bad input: {exc}", file=sys.stderr)
         return 2

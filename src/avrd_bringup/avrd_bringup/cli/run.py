@@ -2,14 +2,14 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import pathlib
+import sys
 from typing import Any
 
-from avrd_common.schema import ConfigError
-
 from ..results import RunResult
-from .args import add_scenario_args, scenario_from_args
+from .args import add_scenario_args, caller_path, scenario_from_args
 
 
 def add_parser(sub) -> None:
@@ -17,7 +17,8 @@ def add_parser(sub) -> None:
     add_scenario_args(p)
     p.add_argument("--mode", choices=["single", "multi"], default="single",
                    help="single: all nodes on one executor; multi: one process per node")
-    p.add_argument("--bag", default=None, help="bag directory to write (must not exist; default bags/<name>-...)")
+    p.add_argument("--bag", default=None, help="bag directory to write (must not exist; relative to where you are; "
+                                              "default bags/<name>-... in the checkout)")
     p.add_argument("--json", action="store_true", help="print one JSON object on the last line")
     p.set_defaults(func=cmd_run)
 
@@ -26,20 +27,48 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .. import runner
 
     scenario = scenario_from_args(args)
-    bag = pathlib.Path(args.bag) if args.bag else None
-    if bag is not None and bag.exists():
-        raise ConfigError("--bag", f"{bag} already exists (a bag directory must be new)")
+    bag = caller_path(args.bag) if args.bag else runner.default_bag_dir(scenario)
+    runner.check_bag_dir(bag)  # before the progress bar and the ROS context: bad input starts nothing
     progress = None if args.json else _Progress(scenario.run.time_limit_s)
     try:
         result = runner.run(scenario, mode=args.mode, bag_dir=bag, on_status=progress.update if progress else None)
-    finally:
-        if progress:
-            progress.close()
-    if args.json:
-        print(json.dumps(result.to_json()))
-    else:
-        print_summary(result)
+    except BaseException:
+        _close(progress)
+        raise
+    with _signals_deferred():  # the run is over: a late Ctrl-C must not lose its result line
+        _close(progress)
+        try:
+            if args.json:
+                print(json.dumps(result.to_json()))
+            else:
+                print_summary(result)
+            sys.stdout.flush()
+        except OSError:  # SIGHUP: the terminal is gone; the bag is closed, the exit status still says what happened
+            pass
     return 1 if result.aborted else 0
+
+
+def _close(progress) -> None:
+    if progress:
+        with contextlib.suppress(OSError):  # the terminal may be gone (SIGHUP)
+            progress.close()
+
+
+@contextlib.contextmanager
+def _signals_deferred():
+    """SIGINT, SIGTERM and SIGHUP are ignored while the finished run's result is printed (main thread only)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
 
 
 class _Progress:
@@ -77,4 +106,5 @@ def print_summary(r: RunResult) -> None:
     print(f"closing speed      {f(r.closing_speed_mps, ' m/s')}")
     print(f"wall time          {f(r.wall_time_s, ' s', '{:.2f}')}   (real-time factor {r.realtime_factor}, "
           f"mode {r.engine}, guidance {r.guidance}, profile {r.profile})")
-    print(f"bag                {r.bag}   (Foxglove: layout src/avrd_bringup/foxglove/avrd-layout.json)")
+    print(f"bag                {next(pathlib.Path(str(r.bag)).glob('*.mcap'), r.bag)}   (open this .mcap in Foxglove; "
+          "layout src/avrd_bringup/foxglove/avrd-layout.json)")

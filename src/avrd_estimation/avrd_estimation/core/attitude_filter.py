@@ -131,9 +131,10 @@ class AttitudeFilterStage(FilterStage[AttitudeEstimate]):
         self._inertia_inv = np.diag(1.0 / np.asarray(config.inertia_diag, dtype=float))
         self._q = np.asarray(config.q_diag, dtype=float)
         self._gate = chi2_ppf(config.gate_probability, 3)
-        super().__init__(config.epoch_tolerance_s, t0)
+        super().__init__(config.epoch_tolerance_s, t0, config.recovery_after, config.recovery_probability)
 
     def _reset_state(self) -> None:
+        self._used = 0
         self._x = np.asarray(self.config.initial_state, dtype=float).copy()
         self._x[:4] = qt.normalize(self._x[:4])
         self._p = np.diag(np.asarray(self.config.initial_cov_diag, dtype=float))
@@ -175,9 +176,55 @@ class AttitudeFilterStage(FilterStage[AttitudeEstimate]):
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))):
             return self._refuse(meas, "update produced non-finite values")
         if cfg.gate_enabled and nis > self._gate:
+            if self._gated(self._innovation_vector(meas.target_attitude), r[:3, :3]):
+                return self._estimate(self._cycle_of(meas), False, nis,
+                                      f"recovered: attitude re-initialised from {self._rejections.needed} consistent "
+                                      f"gated measurements (last NIS {nis:.3g})")
             return self._refuse(meas, f"gate (NIS {nis:.3g} > {self._gate:.3g})", nis)
         self._x, self._p = x, p
+        self._used += 1
+        self._accepted()
         return self._estimate(self._cycle_of(meas), True, nis, "")
+
+    def _innovation_vector(self, q_meas: np.ndarray) -> np.ndarray:
+        """ν = sign(q'₄) q'₁…₃ of eq [25]-[26], q' = q̂* ⊙ q_meas: the body-frame error quaternion's vector part.
+
+        Recorded in the frame of the estimate at its epoch; between consecutive rejections the estimate is only
+        propagated, so their innovations are comparable (an offset plus a drift of the error quaternion).
+        """
+        q_prime = qt.tmat(qt.normalize(self._x[:4])).T @ qt.normalize(q_meas)
+        return (1.0 if q_prime[3] >= 0.0 else -1.0) * q_prime[:3]
+
+    def _recover(self, offset: np.ndarray, offset_cov: np.ndarray, drift: np.ndarray, drift_cov: np.ndarray) -> None:
+        """Lock-out recovery: q ← q̂ ⊙ [a, √(1 − |a|²)] (a: the fitted error quaternion at this epoch) with the latest
+        measurement's R on its vector part; L kept, its covariance inflated by the drift the fit found
+        (ω error ≈ 2 ȧ, so δL ≈ I A(q)ᵀ 2ȧ) and the cross terms dropped."""
+        r_latest = self._rejections.r[-1]
+        a = offset if float(offset @ offset) < 1.0 else offset / (1.0 + 1e-9) / np.linalg.norm(offset)
+        q_hat = qt.normalize(self._x[:4])
+        self._x[:4] = qt.normalize(qt.qmul(q_hat, np.append(a, np.sqrt(max(1.0 - float(a @ a), 0.0)))))
+        tm = qt.tmat(self._x[:4])
+        p = self._p.copy()
+        p[:4, :] = 0.0
+        p[:, :4] = 0.0
+        body = np.zeros((4, 4))
+        body[:3, :3] = r_latest
+        body[3, 3] = 1e-8
+        p[:4, :4] = tm @ body @ tm.T
+        inertia = np.asarray(self.config.inertia_diag, dtype=float)
+        jl = qt.dcm(self._x[:4]).T @ np.diag(2.0 * inertia)  # δL per unit drift of the error vector
+        p[4:, 4:] = self._p[4:, 4:] + jl @ (drift_cov + np.outer(drift, drift)) @ jl.T
+        self._p = 0.5 * (p + p.T)
+        self._used = 0  # converged again only after fresh updates
+
+    def _converged(self) -> bool:
+        """Valid = at least ``valid_after_updates`` updates used and the attitude 1σ (largest axis) below
+        ``valid_sigma_deg``: before that the state is the uninformative start, and guidance must not plan on it."""
+        if self._used < self.config.valid_after_updates:
+            return False
+        tm = qt.tmat(qt.normalize(self._x[:4]))
+        var = np.linalg.eigvalsh(4.0 * (tm.T @ self._p[:4, :4] @ tm)[:3, :3])  # rotation vector = 2 × vector part
+        return bool(np.sqrt(max(float(var.max()), 0.0)) <= np.radians(self.config.valid_sigma_deg))
 
     def propagate(self, command: ThrusterCommand, next_epoch: float) -> None:
         """PRPESA to ``next_epoch`` (the target is torque-free: the command is not needed)."""

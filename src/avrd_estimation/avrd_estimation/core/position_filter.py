@@ -16,8 +16,10 @@ Choices where the seed is unclear (docs/seed-digest.md §4.4, §9):
   (K_e = 0). This is what makes a firing that straddles two intervals correlated across them, at the cost of
   a (6+3m)-square covariance with m ≤ the number of firings in progress (≤ 14 at an epoch).
 * **Mass**: m = m0 − AK Σ F t with the commanded on-times (no fuel gauge in the seed), never below ``empty_mass``.
-* **Attitude for thrust**: the IMU sample of the latest measurement (valid or not); before any IMU sample the
-  firing direction is unknown: no mean acceleration and an isotropic F² per-axis uncertainty.
+* **Attitude for thrust**: the IMU sample of the latest measurement (valid or not), carried through the interval
+  with its body rate and the commanded torques (``rotation_aware``, :class:`propes.AttitudeTrack`), or held
+  (the one-attitude model); before any IMU sample the firing direction is unknown: no mean acceleration and an
+  isotropic F² per-axis uncertainty.
 """
 from __future__ import annotations
 
@@ -31,6 +33,7 @@ from avrd_common import constants as c
 from avrd_common import quaternion as qt
 from avrd_common.constants import N_THRUSTERS
 from avrd_common.geometry import ThrusterLayout
+from avrd_common.rigid_body import chase_inertia_diag
 from avrd_common.stats import chi2_ppf
 from avrd_common.types import NavMeasurement, PositionEstimate, ThrusterCommand
 
@@ -110,7 +113,7 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
         self._mis = math.radians(config.thrust_misalignment_sigma_deg)
         self._gate = gate_threshold(config.gate_probability) if config.gate_enabled else None
         self._qc = np.diag([config.q_position_m2] * 3 + [config.q_velocity_m2s2] * 3)
-        super().__init__(config.epoch_tolerance_s, t0)
+        super().__init__(config.epoch_tolerance_s, t0, config.recovery_after, config.recovery_probability)
 
     def _reset_state(self) -> None:
         config = self.config
@@ -121,6 +124,7 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
         self._mass = self._initial_mass
         self._min_mass = min(config.empty_mass, self._initial_mass)
         self._rot: np.ndarray | None = None  # A_cᵀ from the latest IMU sample
+        self._imu: tuple[float, np.ndarray, np.ndarray] | None = None  # (t, q, body rate) of that sample
         self._serial = 0
 
     # --- read-only views -------------------------------------------------------------------
@@ -161,11 +165,49 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
         except (np.linalg.LinAlgError, ValueError) as exc:
             return self._refuse(meas, f"update failed ({exc})")
         if not res.accepted:
+            if self._gated(z - self._x[:3], 0.5 * (r + r.T)):
+                return self._estimate(self._cycle_of(meas), False, res.nis,
+                                      f"recovered: position re-initialised from {self._rejections.needed} consistent "
+                                      f"gated measurements (last {res.reason})")
             return self._refuse(meas, res.reason, res.nis)
         if not (np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.p))):
             return self._refuse(meas, "update produced non-finite values", res.nis)
         self._x, self._p = res.x, res.p
+        self._accepted()
         return self._estimate(self._cycle_of(meas), True, res.nis, "")
+
+    def _recover(self, offset: np.ndarray, offset_cov: np.ndarray, drift: np.ndarray, drift_cov: np.ndarray) -> None:
+        """Lock-out recovery: position ← the rejections' fitted offset at this epoch (P_rr = the latest R). The
+        drift b of the rejections (covariance P_b) is fused with the velocity as one more measurement of it,
+        K = P_vv (P_vv + P_b)⁻¹, v ← v + K b, and P_vv ← λ (I − K) P_vv with λ ≥ 1 the factor by which the
+        rejections say the filter was overconfident (their mean NIS against P_rr + R, over 3). Whether P or R
+        was too small the rejections cannot tell, so the gain is not sharpened by λ (an R that understates the
+        sensor, as the report's does beyond 100 m, would otherwise make a noise drift of tens of m/s look
+        significant); the inflated P_vv lets the measurements that now pass the gate finish the job. Cross
+        terms are dropped."""
+        rej = self._rejections
+        r_latest = rej.r[-1]
+        p_rr = self._p[:3, :3]
+        nis = []
+        for e, r in zip(rej.e, rej.r, strict=True):
+            try:
+                nis.append(float(e @ np.linalg.solve(p_rr + r, e)))
+            except np.linalg.LinAlgError:
+                pass
+        lam = max(1.0, float(np.mean(nis)) / 3.0) if nis else 1.0
+        p_vv = self._p[3:6, 3:6]
+        try:
+            k = p_vv @ np.linalg.inv(p_vv + drift_cov)
+        except np.linalg.LinAlgError:
+            k = np.zeros((3, 3))
+        self._x[:3] = self._x[:3] + offset
+        self._x[3:6] = self._x[3:6] + k @ drift
+        p = self._p.copy()
+        p[:6, :] = 0.0
+        p[:, :6] = 0.0
+        p[:3, :3] = r_latest
+        p[3:6, 3:6] = lam * (np.eye(3) - k) @ p_vv
+        self._p = 0.5 * (p + p.T)
 
     def propagate(self, command: ThrusterCommand, next_epoch: float) -> None:
         """PROPES from the filter epoch to ``next_epoch`` with every firing overlapping that interval.
@@ -195,7 +237,11 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
             self._rejected += 1
             self._add_note(f"IMU refused: {reason}")
             return
-        self._rot = qt.dcm(qt.normalize(imu.attitude)).T  # type: ignore[attr-defined]
+        q = qt.normalize(imu.attitude)  # type: ignore[attr-defined]
+        self._rot = qt.dcm(q).T
+        rate = np.asarray(getattr(imu, "rate_body", np.zeros(3)), dtype=float)
+        t = float(getattr(imu, "t", self.epoch))
+        self._imu = (t, q, rate if rate.shape == (3,) and np.all(np.isfinite(rate)) else np.zeros(3))
 
     def _check_command(self, command: ThrusterCommand) -> str:
         reason = check_vector(getattr(command, "durations", None), N_THRUSTERS, "durations")
@@ -217,16 +263,23 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
         self._serial += 1
         out = []
         t = max(float(command.t), self.epoch)
+        cfg = self.config
         for j, d in enumerate(np.asarray(command.durations, dtype=float)):
             if d <= 0.0:
                 continue
             f_body = self._force[:, j].copy()
             mag = float(np.linalg.norm(f_body))
             if self._rot is not None:
-                cov, known = propes.firing_error_cov(f_body, float(self._sigmas[j]), self._mis), True
+                s_att = 0.0
+                if cfg.rotation_aware and self._imu is not None:  # the attitude's uncertainty at mid-firing
+                    s_att = propes.attitude_sigma(t + 0.5 * float(d) - self._imu[0],
+                                                  math.radians(cfg.imu_attitude_sigma_deg),
+                                                  math.radians(cfg.imu_rate_sigma_deg_s))
+                cov, known = propes.firing_error_cov(f_body, float(self._sigmas[j]), self._mis, s_att), True
             else:
                 cov, known = mag * mag * (1.0 + self._sigmas[j] ** 2) * np.eye(3), False
-            out.append(propes.Firing((self._serial, j), t, t + float(d), f_body, mag, cov, known))
+            out.append(propes.Firing((self._serial, j), t, t + float(d), f_body, mag, cov, known,
+                                     self.layout.torque_matrix[:, j].copy()))
         return out
 
     def _propagate(self, firings: list[propes.Firing], te: float) -> None:
@@ -245,12 +298,16 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
             p[s : s + 3, s : s + 3] = f.err_cov
         by_key = {f.key: f for f in firings}
         aug_firings = [by_key[k] for k in keys if k in by_key]
+        rot: np.ndarray | propes.AttitudeTrack | None = self._rot
+        if cfg.rotation_aware and self._imu is not None:
+            rot = propes.AttitudeTrack(self._imu[0], self._imu[1], self._imu[2], chase_inertia_diag(self._mass),
+                                       aug_firings, te)
         res = propes.propagate(
             self._x,
             ta,
             te,
             aug_firings,
-            self._rot,
+            rot,
             self._mass,
             cfg.fuel_per_impulse,
             self._min_mass,

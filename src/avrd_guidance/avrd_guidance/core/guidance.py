@@ -25,8 +25,11 @@ Choices (seed unclear, documented):
 * The chase attitude and rate come from ``meas.imu`` (the last sample is kept if a measurement has none),
   propagated to the command time with the IMU rate.
 * Guidance books its own fuel: mass = ``initial_mass_kg`` − Σ AK·F·duration of its commands.
-* Bad input (non-finite state, non-positive-definite covariance, missing attitude, no IMU yet) ⇒ hold:
-  all durations 0 and ``hold_reason`` set. An invalid measurement is not bad input: guidance still answers.
+* Bad input (non-finite state, non-positive-definite covariance, no IMU yet) ⇒ hold: all durations 0 and
+  ``hold_reason`` set. An invalid measurement is not bad input: guidance still answers.
+* Guidance never plans on an attitude it does not know: without a valid (converged) attitude estimate —
+  phase 3 — or before the first valid measurement — phase 2 — it acquires (:func:`.thrust.acquire`: hold a
+  safe standoff, point the camera at the target) and says why in ``hold_reason``.
 * Blind cycles: the count of consecutive cycles whose measurement is invalid (held cycles included) goes to
   THRUST's blind back-away (:func:`avrd_guidance.core.conlaw.aid_loss_backaway`).
 * Lens: "long" beyond 15 m of estimated range (DOCK), "short" inside.
@@ -55,7 +58,7 @@ from avrd_common.types import (
 from ..config import GuidanceConfig
 from .rpy import aid_centering_errors, predicted_rpy_errors, target_body_rate
 from .setgol import predict_attitude_rk2
-from .thrust import Knowledge, lens_for_range, plan, unseen_dv
+from .thrust import Knowledge, acquire, lens_for_range, plan, unseen_dv
 
 
 def _finite_array(x: object, shape: tuple[int, ...]) -> np.ndarray | None:
@@ -154,9 +157,6 @@ class PaperGuidance:
         if self._imu is None:
             return self._hold(cycle, t_cmd, "no IMU sample yet", lens)
         tgt = self._target(att, meas)
-        if isinstance(tgt, str):
-            return self._hold(cycle, t_cmd, tgt, lens)
-        q_t, l_t, t_att = tgt
 
         w_c = np.asarray(self._imu.rate_body, dtype=float)
         q_c = qt.integrate_body_rate(qt.normalize(self._imu.attitude), w_c, max(t_cmd - self._imu.t, 0.0))
@@ -167,6 +167,13 @@ class PaperGuidance:
         v_cmd = state[3:] + dv
         phi = np.block([[np.eye(3), dt * np.eye(3)], [np.zeros((3, 3)), np.eye(3)]])
         p_cmd = (phi @ p @ phi.T)[:3, :3]
+        if isinstance(tgt, str):  # the target's attitude is not known (well enough): acquisition, never a guess
+            know = Knowledge(x_cmd, v_cmd, q_c, w_c, self.mass, qt.IDENTITY, np.zeros(3), np.zeros(3), p_cmd,
+                             self._aid_lost)
+            durations, status = acquire(know, self.config, self.layout, self.geometry, self.profile)
+            status.hold_reason = tgt
+            return self._command(cycle, t_cmd, durations, status, meas, x_cmd)
+        q_t, l_t, t_att = tgt
 
         if self.profile == "phase3":
             q_t_epoch = predict_attitude_rk2(q_t, l_t, self._inv_i_t, pos.t - t_att) if pos.t > t_att else q_t
@@ -185,6 +192,10 @@ class PaperGuidance:
         durations, status = plan(
             know, self.config, self.layout, self.geometry, self.profile, self.profile == "phase3", errors
         )
+        return self._command(cycle, t_cmd, durations, status, meas, x_cmd)
+
+    def _command(self, cycle: int, t_cmd: float, durations: np.ndarray, status: GuidanceStatus,
+                 meas: NavMeasurement, x_cmd: np.ndarray) -> GuidanceOutput:
         durations = np.clip(durations, 0.0, c.CYCLE_DT)
         self.mass -= c.FUEL_PER_IMPULSE * float(self.layout.forces @ durations)
         lens = lens_for_range(float(np.linalg.norm(x_cmd)), self.config)

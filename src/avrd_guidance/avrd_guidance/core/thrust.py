@@ -134,3 +134,33 @@ def unseen_dv(
 def lens_for_range(range_m: float, config: GuidanceConfig) -> Lens:
     """DOCK's lens switch: "long" beyond ``lens_switch_range_m`` of (estimated) range, "short" inside."""
     return "long" if range_m > config.lens_switch_range_m else "short"
+
+
+def line_of_sight_errors(chase_pos: np.ndarray, q_c: np.ndarray, camera_offset: np.ndarray) -> np.ndarray:
+    """(roll, pitch, yaw) errors that point the camera at the target centre (eq [40]-[41] on the line of sight;
+    no roll error: with the attitude unknown there is no aid to line the camera up with)."""
+    p = qt.dcm(q_c) @ (-np.asarray(chase_pos, dtype=float)) - np.asarray(camera_offset, dtype=float)
+    return np.array([0.0, np.arctan2(p[2], p[0]), np.arctan2(-p[1], p[0])])
+
+
+def acquire(k: Knowledge, config: GuidanceConfig, layout: ThrusterLayout, geometry: Geometry,
+            profile: Profile = "phase3") -> tuple[np.ndarray, GuidanceStatus]:
+    """Acquisition, while the target's attitude is unknown (no valid estimate yet, or lost): hold a safe standoff
+    (at least ``acquire_standoff_m``, never closer than now) with the relative velocity nulled, and point the
+    camera at the target so the aid is imaged as soon as it turns into view; approach resumes when it is."""
+    rng = float(np.linalg.norm(k.chase_pos))
+    standoff = max(config.acquire_standoff_m, rng)
+    goal = k.chase_pos / rng * standoff if rng > 1e-6 else k.chase_pos.copy()
+    a_c = qt.dcm(k.q_c)
+    errors = line_of_sight_errors(k.chase_pos, k.q_c, geometry.camera_offset)
+    dt = 0.5
+    later = line_of_sight_errors(k.chase_pos + k.chase_vel * dt, qt.integrate_body_rate(k.q_c, k.w_c_body, dt),
+                                 geometry.camera_offset)
+    rates = np.arctan2(np.sin(later - errors), np.cos(later - errors)) / dt
+    tc = translation_control(k.chase_pos, k.chase_vel, goal, np.zeros(3), a_c, k.mass, rng, config, profile)
+    torque_impulse = attitude_control(errors, rates, chase_inertia_diag(k.mass), config)
+    durations = impulse_durations(tc.impulse_body, torque_impulse, layout, config.max_pulse_s, config.min_pulse_s)
+    status = GuidanceStatus(cycle=-1, t=float("nan"), mode="acquire", goal=goal, setgol_goal=goal,
+                            goal_velocity=np.zeros(3), range_m=rng, rpy_errors=errors, rpy_error_rates=rates,
+                            aid_lost_cycles=int(k.aid_lost_cycles), dv_body=tc.dv_body, torque_impulse=torque_impulse)
+    return durations, status

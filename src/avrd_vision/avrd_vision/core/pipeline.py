@@ -4,8 +4,8 @@ Two objects with the image passing between them: :class:`~.sensor.CameraSensor` 
 truth) renders the four flashes; :class:`~.measure.PoseMeasurer` (flight software) finds the centroids and
 interprets them. The stage also
 
-* takes the attitude filter's estimate of the previous cycle as the pose prior, once it means something
-  (:func:`avrd_vision.prior.prior_from_estimate`);
+* takes the filters' estimates of the previous cycle as the pose prior, once they mean something
+  (:mod:`avrd_vision.prior`);
 * keeps the 4th flash's frame every ``image_every_cycles`` cycles, for the bag;
 * copies the sensor's notes (why a lamp was not drawn) into the reasons of the invalid centroids, for the
   reader: the flight software's decisions never depend on them.
@@ -22,14 +22,16 @@ from ..prior import prior_from_estimate
 from .camera import Camera
 from .measure import PoseMeasurer, invalid_lamp_reason
 from .sensor import CameraSensor
+from .video_errors import VideoErrorModes
 
 
 class VisionStage:
     """Camera, lamp centroids and image interpretation for each cycle (the vision node's core)."""
 
-    def __init__(self, config: VisionConfig, geometry: Geometry, seed: int, image_every_cycles: int = 0) -> None:
+    def __init__(self, config: VisionConfig, geometry: Geometry, seed: int, image_every_cycles: int = 0,
+                 video_modes: VideoErrorModes | None = None) -> None:
         self.config = config
-        self.sensor = CameraSensor(config, geometry, seed)
+        self.sensor = CameraSensor(config, geometry, seed, video_modes)
         self.measurer = PoseMeasurer(config, geometry)
         self.image_every_cycles = int(image_every_cycles)
 
@@ -47,8 +49,9 @@ class VisionStage:
     def step(self, inputs: VisionInput) -> VisionOutput:
         if inputs.prior is not None:  # with the attitude filter: estimate k-1 is the pose prior of cycle k
             self.measurer.set_attitude_prior(inputs.prior.t, prior_from_estimate(inputs.prior))
+        self.measurer.set_estimates(inputs.prior, inputs.position_prior)
         keep = self.wants_image(inputs.cycle.cycle)
-        frames, notes = self.sensor.step(inputs.cycle, keep_all=keep)
+        frames, notes = self.sensor.step(inputs.cycle)
         meas = self.measurer.step(frames)
         annotate(meas, notes)
         image = frames.images[-1] if keep and frames.images else None

@@ -75,10 +75,13 @@ def render_flash(
     rng: np.random.Generator,
     texture: np.ndarray | None = None,
     exposure: float = 1.0,
+    offset_px: tuple[float, float] | np.ndarray = (0.0, 0.0),
 ) -> tuple[np.ndarray, RenderInfo]:
     """Render the frame of one flash: (H, W) uint8 image and the truth of what was drawn.
 
     ``exposure`` scales the lamp signal (the auto-iris of exposure.py); background and noise floor are kept.
+    ``offset_px`` (col, row) moves the drawn spot off the lamp's true image (the video chain's errors,
+    video_errors.py); whether the lamp is seen is decided at its true position.
     """
     h, w = camera.height_px, camera.width_px
     bg = float(np.clip(np.rint(config.background_dn), 0, 255))
@@ -112,14 +115,17 @@ def render_flash(
     info.peak_dn = peak
 
     hw = config.render_half_window_px
-    c0, r0 = int(np.rint(info.col)), int(np.rint(info.row))
+    spot_col, spot_row = info.col + float(offset_px[0]), info.row + float(offset_px[1])
+    c0, r0 = int(np.rint(spot_col)), int(np.rint(spot_row))
     cs, ce = max(c0 - hw, 0), min(c0 + hw + 1, w)
     rs, re = max(r0 - hw, 0), min(r0 + hw + 1, h)
+    if ce <= cs or re <= rs:  # the video chain's error put the spot off the frame: nothing to draw
+        return image, info
     s = config.psf_sigma_px
     xc = np.arange(cs, ce + 1) - 0.5
     yc = np.arange(rs, re + 1) - 0.5
-    gx = np.diff(ndtr((xc - info.col) / s))
-    gy = np.diff(ndtr((yc - info.row) / s))
+    gx = np.diff(ndtr((xc - spot_col) / s))
+    gy = np.diff(ndtr((yc - spot_row) / s))
     signal = (peak * 2.0 * np.pi * s * s) * np.outer(gy, gx)
     window = image[rs:re, cs:ce].astype(float)
     excess = np.maximum(window - bg, 0.0) + signal

@@ -7,22 +7,31 @@ and the IMU sample of the 4th flash to the flight software (:mod:`.measure`). Wh
 was not drawn (behind the camera, occluded, out of view) travels as ``notes``: diagnostics for the bag and
 the reader, returned beside the frames: the flight software never receives them.
 
-Randomness: ``np.random.SeedSequence(seed).spawn(2)`` gives the pixel-noise stream and the silhouette
-texture (independent, so toggling ``clutter`` does not change the noise). Deterministic per seed.
+With ``sensor_model: paper`` the lamp images are drawn where the 1984 video chain would have put them: seen from
+the camera's displaced mount, plus the tracker, sync and scale errors of :mod:`.video_errors`, calibrated to
+Table IV-1.
+
+Randomness: ``np.random.SeedSequence(seed).spawn(3)`` gives the pixel-noise stream, the silhouette texture and
+the video-chain errors (independent, so toggling ``clutter`` or the sensor model does not change the pixel
+noise). Deterministic per seed.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from avrd_common import quaternion as qt
 from avrd_common.constants import FLASH_SEQUENCE
 from avrd_common.geometry import Geometry
-from avrd_common.types import CycleInput
+from avrd_common.types import CycleInput, FlashTruth
 
 from ..config import VisionConfig
-from .camera import Camera, make_camera
+from .camera import Camera, lamps_in_camera, make_camera, project
 from .exposure import AutoExposure
 from .frames import Frames
 from .render import make_texture, render_flash
+from .video_errors import VideoErrorModes, calibrated_modes, cycle_offsets, mount_displacement
 
 
 def _finite(*arrays: object) -> bool:
@@ -55,16 +64,20 @@ def check_cycle(cycle: CycleInput) -> str:
 class CameraSensor:
     """Render one cycle's four flash frames from the truth (the sensor model of the vision stage)."""
 
-    def __init__(self, config: VisionConfig, geometry: Geometry, seed: int) -> None:
+    def __init__(self, config: VisionConfig, geometry: Geometry, seed: int,
+                 video_modes: VideoErrorModes | None = None) -> None:
+        """``video_modes``: the paper model's error sizes (default: the committed calibration)."""
         self.config = config
         self.geometry = geometry
         self._seed = int(seed)
         self._cameras: dict[str, Camera] = {lens: make_camera(config, lens) for lens in ("long", "short")}
+        self.video_modes = (video_modes or calibrated_modes()) if config.sensor_model == "paper" else None
         self.reset()
 
     def reset(self) -> None:
-        noise_ss, texture_ss = np.random.SeedSequence(self._seed).spawn(2)
+        noise_ss, texture_ss, video_ss = np.random.SeedSequence(self._seed).spawn(3)
         self._rng = np.random.default_rng(noise_ss)
+        self._rng_video = np.random.default_rng(video_ss)
         self._texture = make_texture(self._cameras["long"], self.config, np.random.default_rng(texture_ss))
         self.exposure = AutoExposure(enabled=self.config.auto_exposure)
 
@@ -72,12 +85,9 @@ class CameraSensor:
         """The camera model for a lens (``long``/``short``)."""
         return self._cameras[lens]
 
-    def step(self, cycle: CycleInput, keep_all: bool = False) -> tuple[Frames, list[str]]:
+    def step(self, cycle: CycleInput) -> tuple[Frames, list[str]]:
         """The frames of ``cycle`` and, per flash, why its lamp was not drawn ('' if it was: truth, for the reader
-        only); the auto-iris then adjusts to what it saw.
-
-        ``keep_all``: the auto-iris looks at all four frames (else only the last one).
-        """
+        only); the auto-iris then adjusts to the four frames it saw."""
         lens = cycle.lens if cycle.lens in ("long", "short") else "long"
         t0 = float(cycle.t0) if _finite(cycle.t0) else float("nan")
         frames = Frames(cycle=cycle.cycle, t0=t0, lens=lens, imu=cycle.imu)  # type: ignore[arg-type]
@@ -88,10 +98,39 @@ class CameraSensor:
             return frames, notes
         cam = self._cameras[lens]
         texture = self._texture if self.config.clutter else None  # both lenses share the sensor
-        for flash in cycle.flashes:
+        flashes = self._displaced(cycle)
+        offsets = self._video_offsets(flashes, cam)
+        for k, flash in enumerate(flashes):
             image, info = render_flash(flash, self.config, cam, self.geometry, self._rng, texture,
-                                       exposure=self.exposure.gain)
+                                       exposure=self.exposure.gain, offset_px=offsets[k])
             frames.images.append(image)
             notes.append(info.reason)
-        self.exposure.update(frames.images if keep_all else frames.images[-1:])
+        self.exposure.update(frames.images)
         return frames, notes
+
+    def _displaced(self, cycle: CycleInput) -> list[FlashTruth]:
+        """The flashes as the camera takes them: from where it really is (the paper model's mount error)."""
+        if self.video_modes is None:
+            return list(cycle.flashes)
+        d = mount_displacement(self._rng_video)
+        return [FlashTruth(f.index, f.lamp, dataclasses.replace(
+            f.chase, position=np.asarray(f.chase.position, dtype=float) + qt.rotate_to_primary(f.chase.attitude, d)),
+            f.target) for f in cycle.flashes]
+
+    def _video_offsets(self, flashes: list[FlashTruth], cam: Camera) -> np.ndarray:
+        """Image-plane errors of the paper model at each flash (zeros for the modern camera)."""
+        n = len(flashes)
+        if self.video_modes is None:
+            return np.zeros((n, 2))
+        g = self.geometry
+        lamp_px, centre_px = np.zeros((n, 2)), np.zeros((n, 2))
+        for k, f in enumerate(flashes):
+            pts = np.vstack([g.lamps[f.lamp - 1], g.lamps.mean(axis=0)])
+            u, v = project(lamps_in_camera(pts, f.chase.position, f.chase.attitude, f.target.attitude,
+                                           g.camera_offset), cam.focal_m)
+            col, row = cam.uv_to_pixel(u, v)
+            lamp_px[k], centre_px[k] = (col[0], row[0]), (col[1], row[1])
+        range_m = float(np.linalg.norm(flashes[-1].chase.position))
+        offsets = cycle_offsets(self.video_modes, range_m, np.nan_to_num(lamp_px), np.nan_to_num(centre_px),
+                                self._rng_video)
+        return np.nan_to_num(offsets)

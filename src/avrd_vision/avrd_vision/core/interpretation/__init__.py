@@ -11,7 +11,7 @@ One job per module:
 - ``choice``: the choice among the refined solutions (prior, ambiguity margin, frontal);
 - ``solve``: ``interpret``, starts → MPROVE on each → admissible → choice.
 
-``avrd_vision.core.interpret`` re-exports these names for older imports. The package attributes ``atitud``,
+The package attributes ``atitud``,
 ``p3p`` and ``mprove`` are the functions, not the modules (so is ``import ….interpretation.p3p as m``); import
 from a module with ``from avrd_vision.core.interpretation.p3p import NEAR_REAL``.
 """
@@ -20,10 +20,10 @@ from __future__ import annotations
 from .atitud import atitud
 from .choice import AMBIGUITY_MARGIN_DEG, AMBIGUITY_SEPARATION_DEG, choose
 from .mprove import LAMBDA_MIN, MAX_COND, MAX_DAMPING_TRIES, STALL_RATIO, mprove
-from .p3p import NEAR_REAL, p3p
+from .p3p import NEAR_REAL, opencv_p3p, p3p
 from .position import position_for_attitude
 from .projection import COLLINEAR_SIN, facing_cosines, image_check, jacobian, predict, quat_from_dcm
-from .result import Interpretation
+from .result import Interpretation, PosePrior
 from .solve import ATITUD_FACING_SLACK, FACING_SLACK, SAME_SOLUTION_DEG, interpret
 
 __all__ = [
@@ -39,6 +39,7 @@ __all__ = [
     "SAME_SOLUTION_DEG",
     "STALL_RATIO",
     "Interpretation",
+    "PosePrior",
     "atitud",
     "choose",
     "facing_cosines",
@@ -46,6 +47,7 @@ __all__ = [
     "interpret",
     "jacobian",
     "mprove",
+    "opencv_p3p",
     "p3p",
     "position_for_attitude",
     "predict",

@@ -17,3 +17,25 @@ class Interpretation:
     residual_px: float = float("nan")  # final RMS image residual
     passes: int = 0
     candidates: int = 0  # physically admissible solutions found
+    prior_d2: float = float("nan")  # the chosen solution's squared Mahalanobis distance to a statistical prior
+
+
+@dataclass(frozen=True)
+class PosePrior:
+    """What the filters predict for this epoch, to choose among exact solutions (never to correct them).
+
+    ``attitude_cov`` is the covariance of the small rotation vector that carries the predicted attitude onto
+    the measured one (body axes of the prediction, rad²), ``position_cov`` that of the chase position (primary,
+    m²); both should already include the measurement's own noise R. A prior without covariances is an angular
+    prior only (the nearest attitude is taken).
+    """
+
+    attitude: np.ndarray | None = None
+    attitude_cov: np.ndarray | None = None
+    position: np.ndarray | None = None
+    position_cov: np.ndarray | None = None
+
+    @property
+    def statistical(self) -> bool:
+        return (self.attitude is not None and self.attitude_cov is not None) or (
+            self.position is not None and self.position_cov is not None)

@@ -7,8 +7,9 @@ target attitude (QMEAS). The target centre is the primary origin (docs/seed-dige
 **Starts** (project design): three points give up to four exact perspective solutions, and ATITUD's two
 weak-perspective branches do not always lead to all of them (nor to the right one: near a critical view
 the true solution can lie in neither branch's Newton basin). So the starts are every solution of the
-P3P quartic (Grunert; a near-real complex pair, two solutions merged by the noise, gives its real part),
-each polished by MPROVE; ATITUD's branches and the prior serve only if the quartic gives nothing.
+P3P quartic (Grunert; a near-real complex pair, two solutions merged by the noise, gives its real part)
+and of OpenCV's P3P and AP3P solvers (exact where the quartic's roots are ill-conditioned), each polished by
+MPROVE; ATITUD's branches and the prior serve only if none gives anything.
 
 **Admissible solutions**: solutions for which a lamp would be behind the camera or not facing it (the aid was
 seen) are dropped, and two starts that reach the same solution count once; among the rest one is chosen
@@ -24,19 +25,41 @@ from avrd_common.geometry import Geometry
 from avrd_common.quaternion import angle_between_deg, canonical, dcm
 
 from .atitud import atitud
-from .choice import AMBIGUITY_MARGIN_DEG, choose
+from .choice import AMBIGUITY_MARGIN_DEG, AMBIGUITY_SEPARATION_DEG, choose
 from .mprove import mprove
-from .p3p import p3p
+from .p3p import opencv_p3p, p3p
 from .position import position_for_attitude
 from .projection import facing_cosines, image_check
-from .result import Interpretation
+from .result import Interpretation, PosePrior
 
 FACING_SLACK = 0.05
 """A refined solution may put the aid up to ~3° beyond its visible cone (image noise) and still count."""
 ATITUD_FACING_SLACK = 0.35
 """An ATITUD branch whose aid faces away by more than this (in cosine, ~20°) is not refined."""
-SAME_SOLUTION_DEG = 1.0
-"""Refined solutions closer than this in attitude are one solution (reached from two starts)."""
+SAME_SOLUTION_DEG = 0.05
+"""Refined solutions closer than this in attitude are one solution (reached from two starts). Near a critical
+view distinct exact solutions can be as close as a degree (tested): they are kept apart for the choice."""
+
+
+def _distinct(starts: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The starts with the copies removed (the three solvers mostly find the same exact solutions)."""
+    out: list[tuple[np.ndarray, np.ndarray]] = []
+    for pos, q in starts:
+        if not any(angle_between_deg(q, q0) < SAME_SOLUTION_DEG
+                   and np.linalg.norm(pos - p0) < 1e-4 * (1.0 + np.linalg.norm(p0)) for p0, q0 in out):
+            out.append((pos, q))
+    return out
+
+
+def _same_solution(a: Interpretation, b: Interpretation, tol_px: float) -> bool:
+    """Two refinements are one solution when their attitudes agree within SAME_SOLUTION_DEG, or when they are
+    within AMBIGUITY_SEPARATION_DEG and one has not really converged (a stalled, damped refinement near a critical
+    view sits close to the exact solution another start reached: its residual is ten times larger)."""
+    d = angle_between_deg(cast(np.ndarray, a.target_attitude), cast(np.ndarray, b.target_attitude))
+    if d < SAME_SOLUTION_DEG:
+        return True
+    exact = 0.1 * tol_px
+    return d < AMBIGUITY_SEPARATION_DEG and not (a.residual_px < exact and b.residual_px < exact)
 
 
 def interpret(
@@ -51,8 +74,13 @@ def interpret(
     prior_attitude: np.ndarray | None = None,
     ambiguity_margin_deg: float = AMBIGUITY_MARGIN_DEG,
     damped_passes: int = 40,
+    prior: PosePrior | None = None,
 ) -> Interpretation:
-    """P3P starts (ATITUD if none), MPROVE on each, then the choice of solution (module docstring). Never raises."""
+    """P3P starts (ATITUD if none), MPROVE on each, then the choice of solution (module docstring). Never raises.
+
+    ``prior``: the filters' prediction with covariances (the joint choice of choice.py); ``prior_attitude``: an
+    angular prior only (used when ``prior`` is None or has no covariances).
+    """
     try:
         q_c = canonical(chase_attitude)
     except ValueError:
@@ -65,8 +93,10 @@ def interpret(
         return Interpretation(False, reason)
     a_c = dcm(q_c)
     cos_lim = np.cos(np.radians(geometry.aid_half_angle_deg))
-    # (start, forced Newton passes): an exact P3P solution gets one polishing pass, an approximate start ``passes``
-    starts = [(s, min(passes, 1)) for s in p3p(uv, q_c, geometry, focal_m)]
+    # (start, forced Newton passes): a P3P solution gets two polishing passes (Newton converges quadratically
+    # from there, so twins reached from two solvers coincide), an approximate start ``passes``
+    starts = [(s, min(passes, 2)) for s in _distinct(p3p(uv, q_c, geometry, focal_m)
+                                                      + opencv_p3p(uv, q_c, geometry, focal_m))]
     prior_ok = prior_attitude is not None and bool(np.all(np.isfinite(prior_attitude)))
     if not starts:  # numerically degenerate P3P: the weak-perspective branches and the prior
         weak, reason = atitud(uv, q_c, geometry, focal_m)
@@ -94,8 +124,7 @@ def interpret(
         if np.min(facing_cosines(res.chase_position, res.target_attitude, a_c, geometry)) < cos_lim - FACING_SLACK:
             failures.append("solution has the aid facing away")
             continue
-        same = [i for i, g in enumerate(good)
-                if angle_between_deg(cast(np.ndarray, g.target_attitude), res.target_attitude) < SAME_SOLUTION_DEG]
+        same = [i for i, g in enumerate(good) if _same_solution(g, res, tol_px)]
         if same:
             if res.residual_px < good[same[0]].residual_px:
                 good[same[0]] = res
@@ -103,4 +132,4 @@ def interpret(
         good.append(res)
     if not good:
         return Interpretation(False, failures[0] if failures else "no solution")
-    return choose(good, prior_attitude if prior_ok else None, ambiguity_margin_deg, a_c, geometry)
+    return choose(good, prior_attitude if prior_ok else None, ambiguity_margin_deg, a_c, geometry, prior)
