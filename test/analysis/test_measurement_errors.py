@@ -31,12 +31,14 @@ def test_small_run_structure_and_profiles():
 
 
 def test_the_paper_sensor_model_lands_near_table_iv_1():
-    """The calibrated paper model (the default) within a factor 1.6 of every Table IV-1 entry at 25 trials
-    (the 300-trial calibration report, docs/results/sensor-models/fit.md, is the tight check)."""
-    for r in measure_errors("broadcast", trials=25, seed=2, ranges=(10, 50)):
+    """The calibrated paper model (the default) within a factor 1.5 of the Table IV-1 entries at 25 and 100 m with
+    60 trials of another seed than the calibration's (the 300-trial calibration report,
+    docs/results/sensor-models/fit.md, is the tight check; at 10 m DOCK's 20° short lens sees the whole aid in only
+    a fifth of the placements, too few samples for a test)."""
+    for r in measure_errors("broadcast", trials=60, seed=2, ranges=(25, 100)):
         for key in ("x_sigma_m", "yz_sigma_m", "attitude_sigma_deg"):
             ratio = r[key] / r[f"paper_{key}"]
-            assert 1 / 1.6 < ratio < 1.6, (r["range_m"], key, ratio)
+            assert 1 / 1.5 < ratio < 1.5, (r["range_m"], key, ratio)
 
 
 def test_bad_arguments():

@@ -215,7 +215,7 @@ def test_graph_engine_runs_the_ros_graph_and_matches_the_pure_pipeline(tmp_path,
     out = tmp_path / "g"
     before = _worker_scratch(scheduler)
     r = campaign.run_campaign(["phase3"], [1000], ["pitch"], 2, out, scheduler=scheduler, time_limit_s=25.0,
-                              engine="graph", progress=False)
+                              engine="graph", progress=False, phase="faceon")
     rows = _lines(out)
     assert r["status"]["ok"] == 2, rows
     assert not (out / "bags").exists()
@@ -259,3 +259,19 @@ def test_graph_run_over_its_wall_time_is_stopped_and_recorded_as_timeout(tmp_pat
     assert row["status"] == "timeout" and row["outcome"] is None and "run_timeout_s" in row["error"]
     assert row["sim_time_s"] is not None and row["sim_time_s"] < 300.0
     assert row["wall_time_s"] < 10.0
+
+
+def test_uniform_phases_are_drawn_per_run_shared_by_the_profiles_and_recorded():
+    from avrd_bringup.campaign.plan import phase_ypr_text, plan
+
+    specs = plan(["phase2", "phase3"], [1000.0], ["pitch", "yaw"], 3, 7, phase="uniform")
+    by = {(s.profile, s.axis, s.index): s for s in specs}
+    phases = [s.phase_deg for s in specs]
+    assert all(p is not None and 0.0 <= p < 360.0 for p in phases) and len(set(phases)) > 3
+    assert by[("phase2", "pitch", 1)].phase_deg == by[("phase3", "pitch", 1)].phase_deg  # paired starts
+    pitch = by[("phase3", "pitch", 0)]
+    assert f"target.initial_ypr_deg={phase_ypr_text('pitch', pitch.phase_deg)}" in pitch.overrides()
+    assert phase_ypr_text("yaw", 30.0) == "[210,0,0]" and phase_ypr_text("pitch", 30.0) == "[180,30,0]"
+    faceon = plan(["phase3"], [1000.0], ["pitch"], 2, 7, phase="faceon")
+    assert all(s.phase_deg is None for s in faceon)
+    assert not any(o.startswith("target.initial_ypr_deg") for o in faceon[0].overrides())

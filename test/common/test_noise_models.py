@@ -52,7 +52,7 @@ def test_the_attitude_v_reading_and_the_named_models():
     assert listed.attitude_cov(50.0, "long")[0, 0] == pytest.approx(v)
     assert angle.attitude_cov(50.0, "long")[0, 0] == pytest.approx(v / 4)
     assert angle.rotation_variance(50.0, "long") == pytest.approx(v) == listed.rotation_variance(50.0, "long") / 4
-    assert set(NOISE_MODELS) == {"paper", "paper_angle", "table", "modern"}
+    assert set(NOISE_MODELS) == {"paper", "paper_angle", "paper_old", "table", "modern"}
     with pytest.raises(ValueError, match="known"):
         noise_model("hdtv")
 
@@ -80,3 +80,13 @@ def test_the_modern_model_carries_its_fitted_centroid_noise():
         assert all(0.005 < s < 0.5 for s in c.sigma_px)
     c = CentroidNoise((10.0, 100.0), (0.1, 0.2))
     assert c.at(1.0) == 0.1 and c.at(1e4) == 0.2 and c.at(np.sqrt(1000.0)) == pytest.approx(0.15)
+
+
+def test_the_old_systems_r_has_equal_axes_scaled_to_its_camera():
+    from avrd_common.noise_models import LINE128_PIXEL_RATIO, noise_model
+
+    old, new = noise_model("paper_old"), noise_model("paper")
+    q = from_ypr_deg(30.0, 10.0, 0.0)
+    r_old, r_new = old.position_cov(50.0, q, "long"), new.position_cov(50.0, q, "long")
+    assert np.allclose(r_old, np.eye(3) * r_old[0, 0])  # equal, uncorrelated axes
+    assert r_old[0, 0] == pytest.approx(LINE128_PIXEL_RATIO**2 * np.trace(r_new) / 3.0)

@@ -45,8 +45,10 @@ CHASE_BOUND = float(np.sqrt(3.0))  # bounding sphere of the 2 m cube
 
 def guidance_config(config: GuidanceConfig | None = None, side_thrust: float = c.SIDE_THRUST_PHASE3,
                     mass: float = c.EMPTY_MASS + c.INITIAL_FUEL) -> GuidanceConfig:
-    """``config`` (default GuidanceConfig()) with the vehicle model resolved as the scenario layer would."""
-    return dataclasses.replace(config or GuidanceConfig(),
+    """``config`` with the vehicle model resolved as the scenario layer would. Default: GuidanceConfig with the
+    proportional-pulse allocation (``modern``), which the control laws' own tests are about; SELECT/TABLE2's
+    whole-interval firing (the report's, the profiles' default) has its own tests."""
+    return dataclasses.replace(config or GuidanceConfig(allocation="modern"),
                                vehicle=VehicleModel(mass, side_thrust, c.AXIAL_THRUST))
 
 

@@ -9,14 +9,17 @@ from avrd_common import constants as c
 from avrd_common import quaternion as qt
 from avrd_common.geometry import Geometry, thruster_layout
 from avrd_common.types import ChaseTruth, GuidanceInput, TargetTruth
+from avrd_guidance.config import GuidanceConfig
 from avrd_guidance.core.oracle import OracleGuidance
 
 LAYOUT, GEOM = thruster_layout(), Geometry()
 FACING = qt.from_ypr_deg(180.0, 0.0, 0.0)  # docking face (+x target) toward a chase on primary −x
 
 
-def _oracle() -> OracleGuidance:
-    return OracleGuidance(guidance_config(), GEOM)
+def _oracle(allocation: str = "modern") -> OracleGuidance:
+    """The oracle with proportional pulses (``modern``; the docking laws' own tests) or SELECT/TABLE2's
+    whole-interval firing (``table2``, the report's)."""
+    return OracleGuidance(guidance_config(GuidanceConfig(allocation=allocation)), GEOM)
 
 
 def _step(cycle, t_cmd, chase, target):
@@ -126,3 +129,22 @@ def test_reset_forgets_the_previous_command():
     o.reset()
     again = o.step(GuidanceInput(truth=cycle_input(0, 0.7, chase, target))).command
     assert np.array_equal(fresh.durations, again.durations)
+
+
+@pytest.mark.parametrize("rate_deg_h", [0.0, 1000.0])
+def test_whole_interval_firing_docks_in_whole_quanta(rate_deg_h):
+    """SELECT/TABLE2 on the run path: every thruster on for the whole interval or off; it still docks from 50 m,
+    touching at about one axial quantum (0.22 m/s)."""
+    seen = []
+    oracle = TruthFed(_oracle("table2"))
+
+    def step(cycle, t, chase, target):
+        cmd = oracle.step(cycle, t, chase, target)
+        seen.append(cmd.durations.copy())
+        return cmd
+
+    res = run(step, LAYOUT, GEOM, np.array([-50.0, 0.0, 0.0]), FACING, (0.0, rate_deg_h, 0.0), t_max=280.0)
+    assert res.docked and not res.crashed and res.durations_ok, res
+    assert res.contact_speed < 0.25 and res.min_clearance > 0.0
+    assert all(set(np.unique(d)) <= {0.0, c.CYCLE_DT} for d in seen)  # on/off for the whole interval
+

@@ -236,3 +236,16 @@ def test_make_guidance_picks_the_mode_and_profile():
     paper = make_guidance(cfg, "paper", "phase2")
     assert isinstance(paper, PaperGuidance) and paper.profile == "phase2" and paper.config is cfg
     assert isinstance(make_guidance(cfg, "oracle", "phase3"), OracleGuidance)
+
+
+def test_phase3_with_whole_interval_firing_docks_from_300_m_on_perfect_estimates():
+    """The faithful Phase 3 (SELECT/TABLE2 on/off for whole intervals) with perfect estimates, 1000 deg/h: docks,
+    on whole quanta only, touching at about one axial quantum."""
+    cfg = GuidanceConfig(allocation="table2")
+    pe = PerfectEstimates(_guidance(config=cfg))
+    res = run(pe.step, thruster_layout(), GEOM, np.array([-300.0, 0.0, 0.0]), FACING, (0.0, 1000.0, 0.0),
+              t_max=c.TIME_LIMIT, on_epoch=pe.on_epoch)
+    assert res.docked and not res.crashed and res.durations_ok, res
+    assert res.contact_speed < 0.25
+    assert all(s.fuel_translation_kg >= 0.0 and s.fuel_attitude_kg >= 0.0 for s in pe.statuses)
+    assert sum(s.fuel_attitude_kg for s in pe.statuses) > 0.0

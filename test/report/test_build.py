@@ -24,25 +24,28 @@ def _table_row(md: str, *first_cells: str) -> list[str]:
 
 
 def test_table_iv2_values(built):
+    """Counted as the report counted: time, fuel and success over runs docked within 280 s; any time second."""
     md = (built / "report.md").read_text()
     ok = [r for r in ROWS if r["profile"] == "phase3" and r["rate_deg_h"] == 1000.0 and r["status"] == "ok"]
     docked = [r for r in ok if r["outcome"] == "docked"]
-    t = [r["sim_time_s"] for r in docked]
-    f = [r["fuel_used_kg"] for r in docked]
-    lo, hi = wilson_interval(len(docked), len(ok))
+    in_time = [r for r in docked if r["sim_time_s"] <= 280.0]
+    t = [r["sim_time_s"] for r in in_time]
+    f = [r["fuel_used_kg"] for r in in_time]
+    lo, hi = wilson_interval(len(in_time), len(ok))
     cells = _table_row(md, "new (Phase 3)", "1000")
     assert cells[2] == "192" and cells[4] == "28.4"  # the paper's (project reading)
     p25, p75 = np.percentile(t, [25, 75])
     assert cells[3] == f"{np.median(t):.1f} [{p25:.1f}, {p75:.1f}]"
     p25, p75 = np.percentile(f, [25, 75])
     assert cells[5] == f"{np.median(f):.2f} [{p25:.2f}, {p75:.2f}]"
-    assert cells[7] == f"{len(docked)}/{len(ok)}"
-    assert cells[8] == f"{100 * len(docked) / len(ok):.1f} % [{100 * lo:.1f} %, {100 * hi:.1f} %]"
-    assert cells[9] == str(sum(r["outcome"] == "crashed" for r in ok))
-    assert cells[12] == "1/0"  # one failed, no timeout
+    assert cells[6] == f"{len(in_time)}/{len(ok)} {100 * len(in_time) / len(ok):.1f} % [{100 * lo:.1f} %, " \
+                       f"{100 * hi:.1f} %]"
+    assert cells[7] == f"{len(docked)}/{len(ok)} ({100 * len(docked) / len(ok):.1f} %)"
+    assert cells[8] == str(sum(r["outcome"] == "crashed" for r in ok))
+    assert cells[13] == "1/0"  # one failed, no timeout
     old = _table_row(md, "old (Phase 2)", "2000")
     assert old[2] == "∞ (no chance in 280 s)" and old[4] == "∞ (no chance in 280 s)"
-    assert old[3] == "— (none docked)" and old[11] == "3/3 (100.0 %)" and old[6] == "∞ / ∞"
+    assert old[3] == "— (none docked)" and old[12] == "∞ / ∞"
     # paper cells we have no runs for are still shown
     assert _table_row(md, "new (Phase 3)", "3000")[3] == "no runs"
 
@@ -110,7 +113,7 @@ def test_empty_and_duplicate_rows(tmp_path):
     d = write_campaign(tmp_path / "dup", rows=[ROWS[0], ROWS[1], redo], trajectories=False)
     md = build_report(d).read_text()
     assert "1 repeated run_id line(s)" in md
-    assert _table_row(md, "new (Phase 3)", "1000")[7] == "1/2"
+    assert _table_row(md, "new (Phase 3)", "1000")[7].startswith("1/2")
 
 
 def test_table_iv1_ratios(tmp_path):

@@ -23,8 +23,10 @@ def test_paper_guidance_docks_with_a_still_target_from_50_m(tmp_path):
     assert result.outcome == "docked", result
     assert result.closing_speed_mps < 0.3 and result.lateral_miss_m < 0.4
     bag = read_bag(tmp_path / "bag", topics={tp.POSITION_ESTIMATE, tp.ATTITUDE_ESTIMATE, tp.MEASUREMENT})
-    used = [m.measurement_used for _, m in bag[tp.POSITION_ESTIMATE]]
-    assert sum(used) > 0.8 * len(used), "the position filter took most measurements"
+    used = sum(m.measurement_used for _, m in bag[tp.POSITION_ESTIMATE])
+    valid = sum(m.valid for _, m in bag[tp.MEASUREMENT])
+    # (with DOCK's 20° short lens the whole aid no longer fits the field in the last metres: those are blind)
+    assert valid > 20 and used > 0.8 * valid, "the position filter took most of the valid measurements"
 
 
 def test_guidance_answers_every_cycle_when_no_measurement_is_valid(tmp_path):

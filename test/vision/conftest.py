@@ -16,11 +16,15 @@ def geometry() -> Geometry:
     return Geometry()
 
 
+MODERN = VisionConfig(sensor_model="modern", focal_long_m=0.050, focal_short_m=0.0052)
+
+
 @pytest.fixture
 def config() -> VisionConfig:
-    """The image pipeline's own behaviour is tested on the ideal (``modern``) camera: the ``paper`` sensor model
-    adds the 1984 video electronics' errors on top (test_video_errors.py, test/analysis/test_measurement_errors.py)."""
-    return VisionConfig(sensor_model="modern")
+    """The image pipeline's own behaviour is tested on the ideal (``modern``) camera with the modern profile's lenses
+    (50 mm, 5.2 mm): the ``paper`` sensor model adds the 1984 video electronics' errors on top
+    (test_video_errors.py, test/analysis/test_measurement_errors.py)."""
+    return MODERN
 
 
 def facing_scene(range_m: float, geometry: Geometry, lens: str = "long", t0: float = 0.0, cycle: int = 0):
@@ -33,7 +37,7 @@ def facing_scene(range_m: float, geometry: Geometry, lens: str = "long", t0: flo
 
 def random_scene(range_m: float, geometry: Geometry, rng: np.random.Generator, half_fov_rad: float = 0.05):
     """Table IV-1 placement, redrawn until all three lamps are really visible (facing the camera)."""
-    cam = make_camera(VisionConfig(), "long" if range_m > 15 else "short")
+    cam = make_camera(MODERN, "long" if range_m > 15 else "short")
     for _ in range(1000):
         x, q_c, q_t = place_chase(range_m, geometry, half_fov_rad, 0.15, rng)
         if lamp_visibility([1, 2, 3], x, q_c, q_t, geometry, cam, 2.0)[0].all():

@@ -32,7 +32,8 @@ def _close_cycle(k: int, t: float):
 def test_close_lamps_saturate_without_the_iris_and_are_measured_with_it():
     results = {}
     for auto in (False, True):
-        cfg = dataclasses.replace(VisionConfig(sensor_model="modern"), auto_exposure=auto)
+        cfg = dataclasses.replace(VisionConfig(sensor_model="modern", focal_long_m=0.05, focal_short_m=0.0052),
+                                  auto_exposure=auto)
         pipe = VisionStage(cfg, Geometry(), seed=3)
         out = [process(pipe, _close_cycle(k, 1.2333 * k))[0] for k in range(8)]
         results[auto] = out

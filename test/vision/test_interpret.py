@@ -7,11 +7,11 @@ from dataclasses import replace
 import cv2
 import numpy as np
 import pytest
-from conftest import random_scene
+from conftest import facing_scene, random_scene
 from scipy.spatial.transform import Rotation
 
 from avrd_common.quaternion import angle_between_deg, dcm, qmul
-from avrd_vision.core.camera import make_camera
+from avrd_vision.core.camera import lamps_in_camera, make_camera, project
 from avrd_vision.core.interpretation import interpret
 from avrd_vision.core.interpretation.atitud import atitud
 from avrd_vision.core.interpretation.mprove import mprove
@@ -233,3 +233,20 @@ def test_noiseless_rival_solution_is_ambiguous_for_a_poor_prior(geometry, config
     assert len(p3p(uv, q_c, geometry, cam.focal_m)) >= 3  # (a near-degenerate root adds its quadratic twin)
     res = interpret(uv, q_c, geometry, cam.focal_m, cam.pixel_m, prior_attitude=q_t)  # default margin 10°
     assert not res.valid and res.reason.startswith("ambiguous pose")
+
+
+def test_the_old_systems_closed_form_interpretation_is_weak_perspective(geometry, config):
+    """ATITUD alone (phase 2): right far away, biased close in where perspective matters, and MPROVE removes it."""
+    from avrd_vision.core.interpretation import interpret, interpret_closed_form
+
+    for range_m, tol_m in ((200.0, 0.05), (10.0, 0.5)):
+        cycle = facing_scene(range_m, geometry, lens="long" if range_m > 15 else "short")
+        cam = make_camera(config, cycle.lens)
+        x, q_c, q_t = cycle.flashes[3].chase.position, cycle.flashes[3].chase.attitude, cycle.flashes[3].target.attitude
+        u, v = project(lamps_in_camera(geometry.lamps, x, q_c, q_t, geometry.camera_offset), cam.focal_m)
+        uv = np.column_stack([u, v])
+        cf = interpret_closed_form(uv, q_c, geometry, cam.focal_m, cam.pixel_m, q_t)
+        full = interpret(uv, q_c, geometry, cam.focal_m, cam.pixel_m, prior_attitude=q_t)
+        assert cf.valid and full.valid and cf.passes == 0
+        assert np.linalg.norm(cf.chase_position - x) < tol_m * range_m / 10.0
+        assert np.linalg.norm(full.chase_position - x) < 1e-6 * range_m

@@ -26,7 +26,7 @@ from avrd_vision.core.pipeline import VisionStage
 from avrd_vision.scenes import pointing_attitude
 
 GEO = Geometry()
-MODERN = VisionConfig(sensor_model="modern")
+MODERN = VisionConfig(sensor_model="modern", focal_long_m=0.05, focal_short_m=0.0052)
 
 
 def _closing_cycle(range_m: float, speed: float, cycle: int = 0) -> CycleInput:

@@ -22,6 +22,11 @@ of the ephemeral port range (docs/ros-from-pypi.md: 233+ kills the process).
   another user's run, a ``ros2`` tool on that domain. (Seen in a soak: a run recorded another checkout's
   nominal run on its domain and "docked" after 242 s instead of 95.)
 * **DDS over loopback only**: :func:`ros_env` adds the Fast DDS profile of :mod:`avrd_ros.dds`.
+* **Joining a run from outside** (``./avrd run --external NODE``): :func:`join_env` is the part of that environment
+  a process the user starts needs — the domain and the profile, nothing of the runner's own (no lease, no parent
+  pid) — and :func:`join_line` the ``join: VAR=value ...`` line the runner prints. Its discovery range is
+  ``SYSTEM_DEFAULT``, not ``LOCALHOST``: with the profile in charge, discovery is already unicast on 127.0.0.1,
+  and ``LOCALHOST`` would make rmw_fastrtps add an any-address locator (sockets on every interface).
 """
 from __future__ import annotations
 
@@ -30,6 +35,7 @@ import errno
 import fcntl
 import os
 import pathlib
+import shlex
 import socket
 import stat
 from collections.abc import Iterator
@@ -63,6 +69,25 @@ def ros_env(domain: int) -> dict[str, str]:
     env.update(dds_env())
     env.update(ROS_DOMAIN_ID=str(int(domain)), PYTHONUNBUFFERED="1")
     return env
+
+
+def join_env(domain: int) -> dict[str, str]:
+    """The variables a process started by the user needs to join run ``domain`` (its domain, loopback-only DDS).
+
+    The variables of ``avrd_ros.dds.REMOVED_VARS`` (``ROS_LOCALHOST_ONLY``, static peers, discovery server) must be
+    unset in that process: they would override the profile (docs/node-contract.md says so)."""
+    from avrd_ros.dds import dds_env
+
+    dds = dds_env()
+    first = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION")  # the usual ROS variables first, then the files
+    return {"ROS_DOMAIN_ID": str(int(domain)), **{k: dds[k] for k in first if k in dds},
+            **{k: v for k, v in dds.items() if k not in first}}
+
+
+def join_line(domain: int) -> str:
+    """``join: ROS_DOMAIN_ID=<id> ...``: :func:`join_env` as shell assignments (``env <the rest> CMD`` runs CMD
+    in it)."""
+    return "join: " + " ".join(f"{k}={shlex.quote(v)}" for k, v in join_env(domain).items())
 
 
 def private_lock_dir(path: pathlib.Path | None = None) -> int:

@@ -15,6 +15,7 @@ import pathlib
 import time
 from collections import defaultdict
 
+from avrd_common.faults import active_faults
 from avrd_common.types import FilterInput, GuidanceInput, SimInput, VisionInput
 from avrd_common.wire import through_wire as wire
 
@@ -62,6 +63,7 @@ def run_pure(scenario: Scenario, record: bool = False) -> RunResult:
         misalignment_deg=end.misalignment_deg, closing_speed_mps=end.closing_speed_mps,
         lateral_miss_m=end.lateral_miss_m, final_range_m=end.tip_distance_m, cycles=cycles, engine="pure",
         scenario=scenario.name, seed=scenario.seed, profile=scenario.profile, guidance=scenario.guidance_mode,
+        faults=active_faults(scenario.faults),
         wall_time_s=elapsed, realtime_factor=truth.t / elapsed if elapsed > 0 else None,
         wall_per_cycle_s=elapsed / max(cycles, 1),
         busy_per_cycle_ms_by_stage={k: 1e3 * v / max(cycles, 1) for k, v in wall.items()},

@@ -6,6 +6,10 @@ what Foxglove and ``mcap-ros2-support`` read; the avrd_msgs definitions are regi
 re-packed from the TransformStamped topics, so any tf-aware viewer shows the frames.
 The writer is closed on completion, on error and on Ctrl-C (``close()`` is idempotent).
 
+A ``tee`` (``./avrd run --live``: :class:`avrd_bringup.live.LiveServer`) gets every message exactly as it goes into
+the bag (topic, raw CDR, sim-time log time, the re-packed ``/tf`` and ``/tf_static`` included), so what is served
+live is what is recorded; a failing tee is dropped with a warning, never the recording.
+
 A runner killed outright (SIGKILL, power cut) cannot close its bag; what is on disk is then whatever the writer
 had flushed. The MCAP writer keeps up to 1 MiB of messages in memory before it writes a chunk — the whole of a
 default run — so the recorder closes the chunk and flushes the file at the end of a cycle once every
@@ -57,8 +61,9 @@ def _import_type(name: str):
 class Recorder(Node):
     """Subscribes (raw) to every topic in avrd_common.topics.GRAPH and writes each message as it arrives."""
 
-    def __init__(self, bag_dir: pathlib.Path, context=None, node_name: str = tp.RECORDER) -> None:
+    def __init__(self, bag_dir: pathlib.Path, context=None, node_name: str = tp.RECORDER, tee=None) -> None:
         super().__init__(node_name, context=context)
+        self._tee = tee
         self.bag_dir = pathlib.Path(bag_dir)
         self.store = avrd_typestore()
         self.writer = Writer(self.bag_dir, version=9, storage_plugin=StoragePlugin.MCAP)
@@ -77,6 +82,18 @@ class Recorder(Node):
         self._tf_static = self.writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=self.store)
         self._static_done = False
         self._flushed = time.monotonic()
+        if self._tee is not None:
+            self._tee.open(self.store, {c.topic: c.msgtype for c in (*self._conn.values(), self._tf, self._tf_static)})
+
+    def _emit(self, conn, ns: int, data: bytes) -> None:
+        """Write one message to the bag, and to the tee if there is one."""
+        self.writer.write(conn, ns, data)
+        if self._tee is not None:
+            try:
+                self._tee.log(conn.topic, data, ns)
+            except Exception as exc:  # noqa: BLE001 - the live view is an extra: the bag must not suffer from it
+                self.get_logger().warn(f"live view stopped: {type(exc).__name__}: {exc}")
+                self._tee = None
 
     def _make_cb(self, topic: str):
         def cb(raw: bytes) -> None:
@@ -110,9 +127,9 @@ class Recorder(Node):
             if self._static_done:
                 return
             self._static_done = True
-            self.writer.write(self._tf_static, ns, data)
+            self._emit(self._tf_static, ns, data)
         else:
-            self.writer.write(self._tf, ns, data)
+            self._emit(self._tf, ns, data)
 
     def write(self, topic: str, raw: bytes) -> None:
         with self._lock:
@@ -120,7 +137,7 @@ class Recorder(Node):
                 return
             ns = self._stamp_ns(topic, bytes(raw))
             self._last_ns = max(ns, getattr(self, "_last_ns", 0))
-            self.writer.write(self._conn[topic], ns, bytes(raw))
+            self._emit(self._conn[topic], ns, bytes(raw))
             self.counts[topic] = self.counts.get(topic, 0) + 1
             if topic == tp.RUN_STATUS and time.monotonic() - self._flushed > FLUSH_EVERY_S:
                 self._flush()

@@ -61,6 +61,7 @@ class RunResult:
     seed: int | None = None
     profile: str = ""
     guidance: str = ""
+    faults: list[str] | None = None  # the injected faults, as --faults KEY=VALUE texts ([]: none; None: not said)
     wall_time_s: float | None = None
     realtime_factor: float | None = None
     loop_wall_s: float | None = None  # graph: wall time from cycle 0 to the final status (no start-up)

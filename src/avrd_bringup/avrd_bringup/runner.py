@@ -17,6 +17,18 @@ What a run leaves behind, and why (issue 12):
   another run while any of them lives.
 * nothing at all for bad input: :func:`check_bag_dir` refuses a bag directory that cannot be created before any
   ROS context exists (``ConfigError``: exit status 2 in the CLI).
+
+Bring your own node (``external``, ``./avrd run --external NODE``): the runner starts every node but those, and
+reports the environment an outside process needs to join the run's domain (``on_join``, the ``join:`` line: the
+domain and the loopback-only DDS profile of :func:`avrd_bringup.isolation.join_env`). Nothing else changes: the sim
+waits for the graph to match (``run.discovery_timeout_s``; the external node must have the endpoints its slot
+has, docs/node-contract.md), then runs the lockstep; a slot that never joins or stops answering ends the run
+``aborted`` with the sim's usual detail, the node marked ``(external)``. When the sim itself is external the
+runner watches the run through the recorder (the final RunStatus, or silence past the timeouts), as it does for
+``--mode multi``.
+
+Live (``live``, ``pace``): the recorder tees every message to a :class:`avrd_bringup.live.LiveServer`, and the
+sim delays its next cycle in wall time to ``pace`` times real time (``SimNode``); neither touches a stage.
 """
 from __future__ import annotations
 
@@ -36,12 +48,13 @@ from collections.abc import Callable
 from typing import IO, Any
 
 from avrd_common import topics as tp
+from avrd_common.faults import active_faults
 from avrd_common.outcomes import Outcome
 from avrd_common.schema import ConfigError
 from avrd_common.wiring import Wiring
 
 from .assembly import node_parameter
-from .isolation import domain_lease, ros_env
+from .isolation import domain_lease, join_line, ros_env
 from .replay import write_scenario
 from .results import RunResult
 from .scenario import Scenario
@@ -58,6 +71,10 @@ NODE_MODULES: dict[str, tuple[str, str]] = {  # node name: (module, class)
 }
 """Where each node lives; ``python -m <module> SCENARIO.json DOMAIN`` runs one in its own process."""
 
+SLOTS: dict[str, str] = {"sim": tp.SIM, "vision": tp.VISION, "position_filter": tp.POSITION,
+                         "attitude_filter": tp.ATTITUDE, "guidance": tp.GUIDANCE}
+"""``--external`` names → node names."""
+
 SIGNAL_TEXT = {signal.SIGINT: "SIGINT, Ctrl-C", signal.SIGTERM: "SIGTERM", signal.SIGHUP: "SIGHUP, terminal closed"}
 """The signals a run stops on (cleanly: final status, bag closed with its metadata) and how the detail names them."""
 
@@ -67,9 +84,64 @@ def default_bag_dir(scenario: Scenario) -> pathlib.Path:
     return ROOT / "bags" / f"{scenario.name}-seed{scenario.seed}-{stamp}"
 
 
-def _make_node(name: str, sc: dict[str, Any], context):
+def _make_node(name: str, sc: dict[str, Any], context, pace: float | None = None):
     module, cls = NODE_MODULES[name]
-    return getattr(importlib.import_module(module), cls)(sc, context=context)
+    kwargs = {"pace": pace} if name == tp.SIM and pace is not None else {}
+    return getattr(importlib.import_module(module), cls)(sc, context=context, **kwargs)
+
+
+def external_nodes(scenario: Scenario, names: list[str] | tuple[str, ...]) -> tuple[str, ...]:
+    """The node names of ``--external`` slots (``guidance`` → ``guidance_node``), in graph order; ``ConfigError``
+    for an unknown slot or one this scenario does not run (the attitude filter of phase2)."""
+    wanted = []
+    for name in names:
+        node = SLOTS.get(name, name if name in SLOTS.values() else None)
+        if node is None:
+            raise ConfigError("--external", f"unknown node {name!r} (one of {', '.join(SLOTS)})")
+        wanted.append(node)
+    graph = Wiring.of(node_parameter(scenario)).nodes()
+    for node in wanted:
+        if node not in graph:
+            raise ConfigError("--external", f"{node} does not run in this scenario (estimation.attitude.enabled "
+                                            "is false)")
+    return tuple(n for n in graph if n in wanted)
+
+
+def check_pace(pace: float | None, external: tuple[str, ...] = ()) -> float | None:
+    """``pace`` validated (a positive number, or None); ``ConfigError`` if it is not, or if the sim is external
+    (its pace is then its own)."""
+    if pace is None:
+        return None
+    from avrd_sim.node import check_pace as sim_check
+
+    try:
+        pace = sim_check(pace)
+    except ValueError as exc:
+        raise ConfigError("--pace", str(exc)) from None
+    if tp.SIM in external:
+        raise ConfigError("--pace", "the sim is external: pacing is the sim's (run yours paced)")
+    return pace
+
+
+def _mark_external(result: RunResult, external: tuple[str, ...]) -> None:
+    """Say which node named in the detail was the user's: ``guidance_node (external) did not answer ...``; for a
+    graph that never matched, ``guidance_node (external) did not join: discovery: ...`` when the slot's own topic
+    has no publisher, else a hint that an external node must subscribe to what its slot does."""
+    if not external or not result.detail:
+        return
+    detail = result.detail
+    if detail.startswith("discovery:"):
+        absent = [n for n in external if f"no publisher: {n}" in detail]
+        if absent:
+            detail = f"{', '.join(f'{n} (external)' for n in absent)} did not join: {detail}"
+        else:
+            detail = (f"{detail} (external: {', '.join(external)}; a node in a slot must subscribe to what the "
+                      "slot's node does, docs/node-contract.md)")
+    else:
+        for node in external:
+            if node in detail:
+                detail = detail.replace(node, f"{node} (external)", 1)
+    result.detail = detail
 
 
 _INTERRUPTED: dict[str, Any] = {"flag": False, "signal": None}
@@ -153,14 +225,24 @@ def run(
     bag_dir: pathlib.Path | None = None,
     on_status: Callable[[dict[str, Any]], None] | None = None,
     kill_node: tuple[str, float, int] | None = None,
+    external: tuple[str, ...] | list[str] = (),
+    on_join: Callable[[str], None] | None = None,
+    live=None,
+    pace: float | None = None,
 ) -> RunResult:
     """Run the graph to an outcome; returns the summary (``RunResult.to_json()`` is the ``--json`` object).
 
     ``kill_node=(name, after_cycles, signal)`` (multi mode, for fault tests): send that node's process ``signal``
     (SIGKILL: it dies; SIGSTOP: it stops answering) once ``after_cycles`` cycles have run.
+    ``external``: slots (``guidance`` or ``guidance_node``, ...) left to processes the user starts; ``on_join`` gets
+    the ``join: VAR=value ...`` line they need, once the domain is leased. ``live``: a
+    :class:`avrd_bringup.live.LiveServer` the recorder also feeds. ``pace``: publish cycles at most that many
+    times real time (None: as fast as the graph answers).
     """
     if mode not in ("single", "multi"):
         raise ValueError(f"mode must be 'single' or 'multi', got {mode!r}")
+    external = external_nodes(scenario, list(external))
+    pace = check_pace(pace, external)
     sc = node_parameter(scenario)
     bag_dir = pathlib.Path(bag_dir) if bag_dir else default_bag_dir(scenario)
     check_bag_dir(bag_dir)
@@ -173,10 +255,13 @@ def run(
             for var in REMOVED_VARS:  # they would override the loopback-only profile ros_env selects
                 os.environ.pop(var, None)
             os.environ.update(ros_env(domain))
+            if external and on_join:
+                on_join(join_line(domain))
             if mode == "single":
-                result = _run_single(sc, int(domain), bag_dir, on_status)
+                result = _run_single(sc, int(domain), bag_dir, on_status, external, live, pace)
             else:
-                result = _run_multi(sc, domain, bag_dir, on_status, kill_node)
+                result = _run_multi(sc, domain, bag_dir, on_status, kill_node, external, live, pace)
+            _mark_external(result, external)
         write_scenario(bag_dir, scenario)  # the scenario travels with the bag (./avrd replay rebuilds nodes from it)
         if result.state == "finished":  # the closed-loop consistency figures, from what the graph recorded
             from .pipeline import consistency_of_bag
@@ -189,6 +274,7 @@ def run(
     result.wall_time_s = round(time.monotonic() - started, 3)
     result.scenario, result.seed, result.profile = scenario.name, scenario.seed, scenario.profile
     result.guidance = scenario.guidance_mode
+    result.faults = active_faults(scenario.faults)
     sim_t = result.sim_time_s or 0.0
     result.realtime_factor = round(sim_t / result.wall_time_s, 2) if result.wall_time_s > 0 else None
     return result
@@ -202,7 +288,7 @@ def _final_result(recorder) -> RunResult | None:
     return None if msg is None else RunResult(**run_status_fields(msg))
 
 
-def _run_single(sc, domain, bag_dir, on_status) -> RunResult:
+def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=None) -> RunResult:
     import rclpy
 
     from avrd_ros.node_base import make_executor
@@ -212,37 +298,43 @@ def _run_single(sc, domain, bag_dir, on_status) -> RunResult:
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)
     nodes: list = []
-    recorder = None
+    recorder = sim = None
     result = _aborted("the graph did not start")
     executor = make_executor(ctx)
     try:
-        recorder = Recorder(bag_dir, context=ctx)
+        recorder = Recorder(bag_dir, context=ctx, tee=live)
         executor.add_node(recorder)
         for name in Wiring.of(sc).nodes():
-            node = _make_node(name, sc, ctx)
+            if name in external:
+                continue
+            node = _make_node(name, sc, ctx, pace)
             nodes.append(node)
             executor.add_node(node)
-        sim = nodes[0]
+        sim = nodes[0] if tp.SIM not in external else None
         last_cycle = -2
         try:
-            while not sim.done:
-                executor.spin_once(timeout_sec=0.05)
-                _check_interrupt()
-                if on_status and sim.cycle != last_cycle:
-                    last_cycle = sim.cycle
-                    on_status({"cycle": sim.cycle, "sim_time_s": sim.truth.t, "fuel_used_kg": sim.truth.fuel_used})
-            from avrd_ros.msg_convert import run_status_fields
+            if sim is None:  # the user's sim: follow the run through what the recorder sees
+                result = _watch_recorder(executor, recorder, sc, on_status, {})
+            else:
+                while not sim.done:
+                    executor.spin_once(timeout_sec=0.05)
+                    _check_interrupt()
+                    if on_status and sim.cycle != last_cycle:
+                        last_cycle = sim.cycle
+                        on_status({"cycle": sim.cycle, "sim_time_s": sim.truth.t,
+                                   "fuel_used_kg": sim.truth.fuel_used})
+                from avrd_ros.msg_convert import run_status_fields
 
-            result = RunResult(**run_status_fields(sim.final_status))
-            _drain(executor, recorder, 5.0, quiet=0.1)
+                result = RunResult(**run_status_fields(sim.final_status))
+                _drain(executor, recorder, 5.0, quiet=0.1)
         except Interrupted as exc:
             result = _aborted(str(exc))
         except KeyboardInterrupt:  # raised by a callback (e.g. an on_status that wants the run to stop)
             result = _aborted("interrupted (KeyboardInterrupt)")
         except Exception as exc:  # a node's callback raised: the run stops with its reason, bag kept
             result = _aborted(f"{type(exc).__name__}: {exc}")
-        result.wall_per_cycle_s = _mean(getattr(sim, "wall_per_cycle", [])) if nodes else None
-        cycles = max(getattr(sim, "cycle", 0) + 1, 1) if nodes else 1
+        result.wall_per_cycle_s = _mean(getattr(sim, "wall_per_cycle", [])) if sim is not None else None
+        cycles = max((sim.cycle if sim is not None else (result.cycles or 0)) + 1, 1)
         result.busy_per_cycle_ms_by_stage = {
             n.get_name(): round(1e3 * (n.busy_s if hasattr(n, "busy_s") else n.gate.busy_s) / cycles, 3)
             for n in nodes if hasattr(n, "busy_s") or hasattr(n, "gate")
@@ -311,23 +403,22 @@ def _mean(xs):
     return round(sum(xs) / len(xs), 6) if xs else None
 
 
-def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> RunResult:
+def _run_multi(sc, domain, bag_dir, on_status, kill_node, external=(), live=None, pace=None) -> RunResult:
     """One process per node. Each gets the scenario on stdin and logs to an anonymous file (nothing named on disk
     unless a node fails), the domain lease's descriptor (the domain stays leased while it lives) and
     ``AVRD_PARENT_PID`` (it dies with this process). The node processes are started from the calling thread,
     which stays in this function until they are stopped (PR_SET_PDEATHSIG follows the thread that forked)."""
     import rclpy
 
-    from avrd_common.run_config import RunConfig
-    from avrd_common.schema import build
     from avrd_ros.node_base import PARENT_PID_VAR, make_executor
+    from avrd_sim.node import PACE_VAR
 
     from .recorder import Recorder
 
-    run_cfg = build(RunConfig, sc["run"], "run")
     payload = json.dumps(sc).encode()
     lease_fd = getattr(domain, "fd", None)
     node_env = dict(ros_env(domain), **{PARENT_PID_VAR: str(os.getpid())})
+    node_env.pop(PACE_VAR, None)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=int(domain))
     executor = make_executor(ctx)
@@ -337,48 +428,23 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> RunResult:
     interrupted = False
     result = _aborted("the graph did not start")
     try:
-        recorder = Recorder(bag_dir, context=ctx)
+        recorder = Recorder(bag_dir, context=ctx, tee=live)
         executor.add_node(recorder)
         for name in Wiring.of(sc).nodes():
+            if name in external:
+                continue
+            env = dict(node_env, **{PACE_VAR: repr(pace)}) if name == tp.SIM and pace is not None else node_env
             logs[name] = tempfile.TemporaryFile(prefix=f"avrd-{name}-")
             with tempfile.TemporaryFile(prefix="avrd-scenario-") as scenario_in:
                 scenario_in.write(payload)
                 scenario_in.seek(0)
                 procs[name] = subprocess.Popen(
                     [sys.executable, "-m", NODE_MODULES[name][0], "-", str(int(domain))],
-                    env=node_env, stdout=logs[name], stderr=subprocess.STDOUT, stdin=scenario_in,
+                    env=env, stdout=logs[name], stderr=subprocess.STDOUT, stdin=scenario_in,
                     start_new_session=True, pass_fds=(lease_fd,) if lease_fd is not None else (),
                 )
-        started = time.monotonic()
-        last_progress = started
-        last_seen = 0
-        killed = False
         try:
-            while True:
-                executor.spin_once(timeout_sec=0.05)
-                _check_interrupt()
-                now = time.monotonic()
-                if recorder.final_status_seen:
-                    result = _final_result(recorder) or _aborted("no final status")
-                    _drain(executor, recorder, 10.0)
-                    break
-                n = recorder.counts.get(tp.RUN_STATUS, 0)
-                if n != last_seen:
-                    last_seen, last_progress = n, now
-                    if on_status:
-                        on_status({"cycle": n - 1})
-                if kill_node and not killed and n > kill_node[1]:
-                    procs[kill_node[0]].send_signal(kill_node[2])
-                    killed = True
-                dead = [(name, p.returncode) for name, p in procs.items() if p.poll() is not None]
-                if dead:
-                    name, rc = dead[0]
-                    result = _aborted(f"{name} exited with code {rc}: {_tail(logs[name])}")
-                    break
-                limit = run_cfg.discovery_timeout_s + 5.0 if last_seen == 0 else run_cfg.node_timeout_s + 5.0
-                if now - last_progress > limit:
-                    result = _aborted(f"{tp.SIM} stopped reporting for {now - last_progress:.1f} s")
-                    break
+            result = _watch_recorder(executor, recorder, sc, on_status, procs, logs, kill_node, pace)
         except Interrupted as exc:
             result = _aborted(str(exc))
             interrupted = True
@@ -393,6 +459,48 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node) -> RunResult:
             fh.close()
         _close_graph(ctx, executor, recorder, [], result)
     return result
+
+
+def _watch_recorder(executor, recorder, sc, on_status, procs: dict[str, subprocess.Popen],
+                    logs: dict[str, IO[bytes]] | None = None, kill_node=None, pace: float | None = None) -> RunResult:
+    """Spin until the sim's final RunStatus reaches the recorder, when the sim is not in this process (its own
+    process, or the user's): a node process that exits, or a sim silent for longer than the run's timeouts (plus
+    5 s of grace, plus a paced cycle), ends the run ``aborted`` naming it. Raises :class:`Interrupted` on a signal."""
+    from avrd_common import constants as c
+    from avrd_common.run_config import RunConfig
+    from avrd_common.schema import build
+
+    run_cfg = build(RunConfig, sc["run"], "run")
+    paced_cycle = c.CYCLE_DT / pace if pace else 0.0
+    last_progress = time.monotonic()
+    last_seen = 0
+    killed = False
+    while True:
+        executor.spin_once(timeout_sec=0.05)
+        _check_interrupt()
+        now = time.monotonic()
+        if recorder.final_status_seen:
+            result = _final_result(recorder) or _aborted("no final status")
+            _drain(executor, recorder, 10.0)
+            return result
+        n = recorder.counts.get(tp.RUN_STATUS, 0)
+        if n != last_seen:
+            last_seen, last_progress = n, now
+            if on_status:
+                on_status({"cycle": n - 1})
+        if kill_node and not killed and n > kill_node[1]:
+            procs[kill_node[0]].send_signal(kill_node[2])
+            killed = True
+        dead = [(name, p.returncode) for name, p in procs.items() if p.poll() is not None]
+        if dead:
+            name, rc = dead[0]
+            return _aborted(f"{name} exited with code {rc}: {_tail(logs[name]) if logs else ''}")
+        if last_seen == 0:
+            limit = run_cfg.discovery_timeout_s + 5.0
+            if now - last_progress > limit:
+                return _aborted(f"{tp.SIM} did not start the run within {limit:.0f} s (no RunStatus)")
+        elif now - last_progress > run_cfg.node_timeout_s + 5.0 + paced_cycle:
+            return _aborted(f"{tp.SIM} stopped reporting for {now - last_progress:.1f} s")
 
 
 def _read_log(fh: IO[bytes], limit: int | None = None) -> bytes:

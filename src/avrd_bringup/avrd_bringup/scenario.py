@@ -28,6 +28,7 @@ from typing import Any, Literal, cast
 import yaml
 
 from avrd_common import constants as c
+from avrd_common.faults import FaultsConfig
 from avrd_common.profile import PROFILE_DEFAULTS
 from avrd_common.run_config import RunConfig
 from avrd_common.schema import ConfigError, build, one_line, set_dotted, short_repr, to_dict
@@ -164,6 +165,7 @@ class Scenario:
     estimation: EstimationConfig = field(default_factory=EstimationConfig)
     guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
     run: RunConfig = field(default_factory=RunConfig)
+    faults: FaultsConfig = field(default_factory=FaultsConfig)
 
     def validate(self, path: str) -> None:
         if not NAME_RE.fullmatch(self.name):

@@ -81,6 +81,8 @@ ARRAY_KEYS: dict[str, tuple[int, ...]] = {
     "att_error_deg": (),
     "meas_valid": (),
     "fuel_used": (),
+    "fuel_translation": (),
+    "fuel_attitude": (),
     "firing": (N_THRUSTERS,),
     "tip_range": (),
 }
@@ -88,7 +90,7 @@ ARRAY_KEYS: dict[str, tuple[int, ...]] = {
 
 SCALAR_KEYS = ("outcome", "profile", "axis", "rate_deg_h", "seed")
 BAG_TOPICS = {tp.CHASE_TRUTH, tp.TARGET_TRUTH, tp.POSITION_ESTIMATE, tp.ATTITUDE_ESTIMATE, tp.MEASUREMENT,
-              tp.THRUSTER_COMMAND, tp.RUN_STATUS}
+              tp.THRUSTER_COMMAND, tp.RUN_STATUS, tp.GUIDANCE_STATUS}
 BOOL_KEYS = ("meas_valid", "pos_used", "att_used", "att_valid")
 EPOCH_TO_COMMAND_S = c.COMMAND_OFFSET - c.MEASUREMENT_OFFSET
 _TOL = 1e-6  # s; header stamps are integer nanoseconds
@@ -141,6 +143,8 @@ def _allocate(n: int) -> dict[str, np.ndarray]:
     for k in BOOL_KEYS:
         rows[k] = np.zeros(n, dtype=bool)
     rows["firing"] = np.zeros((n, N_THRUSTERS))
+    rows["fuel_translation"] = np.zeros(n)
+    rows["fuel_attitude"] = np.zeros(n)
     rows["mass"] = np.full(n, np.nan)
     return rows
 
@@ -163,6 +167,8 @@ def from_history(history: Sequence[CycleRecord], meta: Mapping[str, Any]) -> dic
             _attitude(rows, k, h.attitude.state, h.attitude.cov, h.attitude.nis, h.attitude.measurement_used,
                       h.attitude.valid)
         rows["firing"][k] = np.asarray(h.command.durations, dtype=float)
+        rows["fuel_translation"][k] = float(getattr(h.status, "fuel_translation_kg", 0.0) or 0.0)
+        rows["fuel_attitude"][k] = float(getattr(h.status, "fuel_attitude_kg", 0.0) or 0.0)
     return _finish(rows, meta)
 
 
@@ -216,6 +222,7 @@ def from_bag(bag_dir: pathlib.Path | str, meta: Mapping[str, Any], bag: dict[str
     pos = _by_cycle(bag.get(tp.POSITION_ESTIMATE, []))
     att = _by_cycle(bag.get(tp.ATTITUDE_ESTIMATE, []))
     cmd = _by_cycle(bag.get(tp.THRUSTER_COMMAND, []))
+    status = _by_cycle(bag.get(tp.GUIDANCE_STATUS, []))
     cycles = [k for k in _kept_cycles(chase, bag.get(tp.RUN_STATUS, [])) if k in target]
     rows = _allocate(len(cycles))
     for i, k in enumerate(cycles):
@@ -237,7 +244,33 @@ def from_bag(bag_dir: pathlib.Path | str, meta: Mapping[str, Any], bag: dict[str
             _attitude(rows, i, m.state, m.covariance, m.nis, m.measurement_used, m.valid)
         if k in cmd:
             rows["firing"][i] = np.asarray(cmd[k].durations, dtype=float)
+        if k in status:
+            detail = _detail(status[k])
+            rows["fuel_translation"][i] = float(detail.get("fuel_translation_kg", 0.0) or 0.0)
+            rows["fuel_attitude"][i] = float(detail.get("fuel_attitude_kg", 0.0) or 0.0)
     return _finish(rows, meta)
+
+
+def _detail(msg: Any) -> dict[str, Any]:
+    """The JSON ``detail`` of a GuidanceStatus message ({} when absent or unreadable: an older bag)."""
+    import json
+
+    try:
+        out = json.loads(getattr(msg, "detail", "") or "{}")
+    except ValueError:
+        return {}
+    return out if isinstance(out, dict) else {}
+
+
+def time_hidden(traj: Mapping[str, Any]) -> tuple[float, float]:
+    """(total, longest stretch) of time without a valid measurement of the aid, s (cycles × CYCLE_DT)."""
+    valid = np.asarray(traj.get("meas_valid", np.zeros(0)), dtype=bool)
+    total = float(np.count_nonzero(~valid)) * c.CYCLE_DT
+    longest = run = 0
+    for v in valid:
+        run = 0 if v else run + 1
+        longest = max(longest, run)
+    return total, float(longest) * c.CYCLE_DT
 
 
 def save(path: pathlib.Path | str, traj: Mapping[str, np.ndarray]) -> pathlib.Path:

@@ -159,6 +159,10 @@ class NoiseModel:
     centroid_long: CentroidNoise | None = None
     centroid_short: CentroidNoise | None = None
     """The fitted centroid noise per lens (modern camera only), for the geometric R."""
+    isotropic: bool = False
+    """Equal, uncorrelated position axes (the old system's R: Phase 3's 'unequal and correlated axes' were new)."""
+    variance_scale: float = 1.0
+    """Factor on every variance (the old system's camera: its pixels' size squared relative to the broadcast's)."""
 
     def curves(self, lens: str) -> NoiseCurves | TabulatedCurves:
         return self.short if lens == "short" else self.long
@@ -168,7 +172,7 @@ class NoiseModel:
 
     def quaternion_variance(self, range_m: float, lens: str) -> float:
         """The variance on each vector component of the error quaternion (R(1..3) of eq [19])."""
-        v = self.curves(lens).attitude_variance(range_m)
+        v = self.variance_scale * self.curves(lens).attitude_variance(range_m)
         return v if self.attitude_v_is == "quaternion" else 0.25 * v
 
     def rotation_variance(self, range_m: float, lens: str) -> float:
@@ -177,8 +181,11 @@ class NoiseModel:
         return 4.0 * self.quaternion_variance(range_m, lens)
 
     def position_cov(self, range_m: float, chase_attitude: ArrayLike, lens: str) -> Vec:
-        """R = A_cᵀ diag(V₁, V₂, V₂) A_c, primary frame, m²."""
+        """R = A_cᵀ diag(V₁, V₂, V₂) A_c, primary frame, m² (isotropic: the mean of the three on every axis)."""
         v1, v2 = self.curves(lens).position_variances(range_m)
+        v1, v2 = self.variance_scale * v1, self.variance_scale * v2
+        if self.isotropic:
+            return np.eye(3) * (v1 + 2.0 * v2) / 3.0
         a_c = dcm(chase_attitude)
         return a_c.T @ np.diag([v1, v2, v2]) @ a_c
 
@@ -192,9 +199,16 @@ PAPER = NoiseModel("paper")
 """The report's R (eq [19]-[20], [30]-[33]; V₂'s constant 0.016), the same for both lenses, v as listed."""
 PAPER_ANGLE = NoiseModel("paper_angle", attitude_v_is="angle")
 """The report's R with eq [20]'s v read as the rotation angle's variance (the reading its Table IV-1 supports)."""
+LINE128_PIXEL_RATIO = 640.0 / 170.0
+"""The 128-line camera's pixel against the broadcast camera's, same sensor (avrd_vision camera PROFILES)."""
+PAPER_OLD = NoiseModel("paper_old", isotropic=True, variance_scale=LINE128_PIXEL_RATIO**2)
+"""The old (Phase 2) system's R, not in the report: equal, uncorrelated axes (what Phase 3 changed), each the mean
+of eq [30]-[31]'s three variances, scaled by the 128-line camera's pixel size squared (its errors are in pixels).
+Against the old pipeline's own measured errors (128-line camera, closed-form interpretation) it is 1-2× conservative
+in σ (``./avrd measure-errors --camera line128 --set vision.interpretation=closed_form``)."""
 TABLE = NoiseModel("table", _table_curves(), _table_curves(), "angle")
 """Table IV-1 itself as R (log-log in range; both lenses): what the paper sensor's errors are calibrated to."""
-NOISE_MODELS = ("paper", "paper_angle", "table", "modern")
+NOISE_MODELS = ("paper", "paper_angle", "paper_old", "table", "modern")
 MODERN_FILE = pathlib.Path(__file__).resolve().parent / "data" / "noise_modern.json"
 """The fitted coefficients of the modern camera (written by ``./avrd fit-sensor-models``)."""
 
@@ -218,6 +232,8 @@ def noise_model(name: str) -> NoiseModel:
         return PAPER_ANGLE
     if name == "table":
         return TABLE
+    if name == "paper_old":
+        return PAPER_OLD
     if name == "modern":
         if not MODERN_FILE.is_file():
             raise ValueError(f"no fitted modern noise model at {MODERN_FILE} (run ./avrd fit-sensor-models)")

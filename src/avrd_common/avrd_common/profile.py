@@ -6,11 +6,15 @@ the scenario's own values, so an explicit setting always wins.
 ``modern`` is the Phase 3 system with this project's improvements, each a named option that can be switched
 back one by one (the side-by-side tables say what each buys):
 
-* ``vision.sensor_model: modern`` — today's sub-pixel camera instead of the 1984 video chain;
+* ``vision.sensor_model: modern`` — today's sub-pixel camera instead of the 1984 video chain, with a 50 mm long
+  lens (10°) and a 5.2 mm short one (80°) instead of DOCK's 30 and 25 mm (the wide short lens keeps the aid in
+  view to contact);
 * ``vision.reported_noise: geometric`` — each measurement's R from its own geometry, σ² (HᵀH)⁻¹ with the fitted
   centroid σ (avrd_vision.core.interpretation.covariance), instead of range-only curves;
 * ``vision.motion_model: predicted`` — the lamps referred to the 4th-flash epoch with the estimated motion
   (avrd_vision.core.motion), which removes the range-closing bias of DOCK's centre-lamp compensation;
+* ``guidance.allocation: modern`` — proportional pulses of 10 ms to one interval instead of SELECT/TABLE2's
+  whole-interval on/off firing;
 * the filters' state noise **derived** from what their models leave out, instead of the report's constants
   (which cover a 1984 truth model's simplifications): the attitude filter's RK2 over 1.23 s against a
   torque-free truth has a local error ≈ (ω Δt)³/12 ≤ 1.2e-6 rad at 4000 deg/h, so Q_q = 1e-12 per cycle
@@ -28,20 +32,25 @@ from . import constants as c
 PROFILE_DEFAULTS: dict[str, dict[str, Any]] = {
     # new system: broadcast camera, 2.25:1 thrusters, attitude filter, anticipating guidance (§I, §III)
     "phase3": {"vision": {"camera": "broadcast"}},
-    # old system: 128-line camera, 8:1 fore/aft to side thrust, no target-attitude filter (§II, §III.D-E)
+    # old system: 128-line camera, 8:1 fore/aft to side thrust, no target-attitude filter (§II, §III.D-E), and none
+    # of what the report lists as Phase 3 additions: no MPROVE (closed-form interpretation), the old R (equal,
+    # uncorrelated axes) and the old thrust uncertainty (larger, equal in every direction; digest §4.4)
     "phase2": {
-        "vision": {"camera": "line128"},
+        "vision": {"camera": "line128", "interpretation": "closed_form", "reported_noise": "paper_old"},
         "chase": {"side_thrust_n": c.SIDE_THRUST_PHASE2},
-        "estimation": {"attitude": {"enabled": False}},
+        "estimation": {"attitude": {"enabled": False},
+                       "position": {"thrust_error_model": "isotropic", "thrust_rel_sigma": 0.06,
+                                    "rotation_aware": False}},
     },
     # phase 3 with this project's improvements (module docstring)
     "modern": {
         "vision": {"camera": "broadcast", "sensor_model": "modern", "reported_noise": "geometric",
-                   "motion_model": "predicted"},
+                   "motion_model": "predicted", "focal_long_m": 0.050, "focal_short_m": 0.0052},
         "estimation": {
             "attitude": {"q_diag": (1e-12, 1e-12, 1e-12, 1e-12, 1e-6, 1e-6, 1e-6)},
             "position": {"q_position_m2": 1e-8, "q_velocity_m2s2": 1e-9},
         },
+        "guidance": {"allocation": "modern"},
     },
 }
 PROFILES: tuple[str, ...] = tuple(PROFILE_DEFAULTS)

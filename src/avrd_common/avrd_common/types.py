@@ -182,6 +182,8 @@ class GuidanceStatus:
     dv_body: np.ndarray = field(default_factory=_nan3)  # velocity change asked for, chase axes, m/s
     torque_impulse: np.ndarray = field(default_factory=_nan3)  # chase axes, N·m·s
     mass_kg: float = float("nan")  # guidance's own mass bookkeeping
+    fuel_translation_kg: float = 0.0  # this cycle's commanded fuel for translation (what the force alone uses)
+    fuel_attitude_kg: float = 0.0  # this cycle's commanded fuel for attitude (the rest)
 
 
 @dataclass

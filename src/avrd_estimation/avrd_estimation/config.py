@@ -67,6 +67,12 @@ class PositionFilterConfig:
     thrust_misalignment_sigma_deg: float = field(
         default=0.0, metadata={"min": 0.0, "max": 30.0, "doc": "1σ thrust-direction error per firing, deg (cross-axis)"}
     )
+    thrust_error_model: Literal["directional", "isotropic"] = field(
+        default="directional",
+        metadata={"doc": "directional: each firing's error is its magnitude σ along the thrust plus the cross-axis "
+                         "terms (Phase 3: 'unequal, correlated directions', digest §4.4) | isotropic: F²σ² on every "
+                         "axis (the old system's, before that change)"},
+    )
     rotation_aware: bool = field(
         default=True,
         metadata={"doc": "PROPES turns the thrust with the chase attitude through each firing (IMU rate + commanded "

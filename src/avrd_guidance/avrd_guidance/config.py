@@ -7,7 +7,7 @@ CONLAW/SELECT/THRUST values (docs/seed-digest.md §4.7, §8); every other defaul
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 from avrd_common import constants as c
 from avrd_common.schema import ConfigError
@@ -71,7 +71,24 @@ class GuidanceConfig:
     acquire_standoff_m: float = _f(
         25.0, "while the target's attitude is unknown (estimate not valid) hold at least this far, pointing at it, m",
         0.0, 1000.0)
+    table2_att_cycles: float = _f(
+        2.0, "table2: the attitude law's time constant in decision intervals (its rate cap is one thruster's "
+             "whole-interval rate change)", 0.5, 20.0)
+    table2_centre_aid_beyond_m: float = _f(
+        25.0, "table2: beyond this estimated range the attitude law centres the aid in the image (as the old system "
+              "always did) instead of aligning with the docking axis: whole-quanta limit cycles leave no room for "
+              "the aid's offset in the field of view (0: never)", 0.0, 1000.0)
+    table2_torque_weight: float = _f(
+        1.0, "table2: weight of a torque error against a force error (in quanta) when SELECT's set is chosen", 0.0,
+        100.0)
     # --- thrusters, lens, bookkeeping ------------------------------------------------------------
+    allocation: Literal["table2", "modern"] = field(
+        default="modern",
+        metadata={"doc": "modern: proportional pulses of 10 ms to one interval (core/allocate.py) | table2: the "
+                         "report's SELECT/TABLE2, each thruster on or off for the whole decision interval (CONLAW's "
+                         "impulses rounded to whole quanta; core/select.py). The profiles fly modern: with our CONLAW "
+                         "(the report's is not in the seed) whole-interval firing loses the aid too often (README)"},
+    )
     min_pulse_s: float = _f(0.01, "shortest thruster pulse, s", 0.0, 0.5)
     max_pulse_s: float = _f(c.CYCLE_DT, "longest pulse (≤ the decision cycle), s", 0.0, c.CYCLE_DT)
     lens_switch_range_m: float = _f(c.LENS_SWITCH_RANGE, "long lens beyond this estimated range, short inside, m", 0.0)

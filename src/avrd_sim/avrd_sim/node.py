@@ -3,9 +3,18 @@
 Lockstep: publish cycle k's flash truth → wait for measurement k and ThrusterCommand k → ``SimStage.step``
 (close cycle k, open k+1) → publish. A node that does not answer within ``run.node_timeout_s`` (wall clock)
 ends the run as ``aborted``, naming the first stage of the chain whose cycle-k output never arrived.
+
+Pacing (``./avrd run --live --pace X``: someone watches): the sim computes cycle k+1 as soon as its inputs are in,
+exactly as unpaced, and only *publishes* it once X times real time allows (sim time since the pacing anchor / X
+of wall time since it). Nothing else waits on wall time, so a paced run is the unpaced run, slower: the same
+outcome and trajectory (tested). The schedule is anchored, not per cycle, so timer latency does not accumulate;
+when the graph itself is slower than X (a slow external node), the anchor moves to that cycle instead of
+bursting to catch up. In its own process the sim reads X from ``$AVRD_PACE`` (the runner sets it).
 """
 from __future__ import annotations
 
+import math
+import os
 import time
 from typing import Any
 
@@ -20,6 +29,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from avrd_common import geometry as geo
 from avrd_common import topics as tp
 from avrd_common.cycle_gate import CycleGate
+from avrd_common.faults import FaultsConfig
 from avrd_common.outcomes import Outcome
 from avrd_common.run_config import RunConfig
 from avrd_common.types import SimInput, SimOutput
@@ -41,14 +51,31 @@ from . import viz
 from .config import ChaseConfig, ImuConfig, TargetConfig
 from .stage import make_sim
 
+PACE_VAR = "AVRD_PACE"
+"""Environment variable a sim in its own process reads its pace from (unset or empty: unpaced)."""
+
+
+def check_pace(pace: float | None) -> float | None:
+    """``pace`` if it is a positive finite number (or None: unpaced); ValueError otherwise."""
+    if pace is None:
+        return None
+    pace = float(pace)
+    if not (math.isfinite(pace) and pace > 0.0):
+        raise ValueError(f"pace must be a positive number (times real time), got {pace!r}")
+    return pace
+
 
 class SimNode(Node):
-    def __init__(self, scenario: dict[str, Any], context=None) -> None:
+    def __init__(self, scenario: dict[str, Any], context=None, pace: float | None = None) -> None:
         super().__init__(tp.SIM, context=context, **node_options(scenario))
+        self.pace = check_pace(pace)
+        self._pace_anchor: tuple[float, float] | None = None  # (wall, sim t0) the schedule counts from
+        self._paced: tuple[SimOutput, float] | None = None  # a computed cycle waiting for its wall time
         self.run_config = section(scenario, "run", RunConfig)
         self.wiring = Wiring.of(scenario)
         self.stage = make_sim(section(scenario, "target", TargetConfig), section(scenario, "chase", ChaseConfig),
-                              section(scenario, "imu", ImuConfig), self.run_config, int(scenario["seed"]))
+                              section(scenario, "imu", ImuConfig), self.run_config, int(scenario["seed"]),
+                              faults=section(scenario, "faults", FaultsConfig))
         self.truth = self.stage.truth
         self.geometry = geo.Geometry()
         q = LOCKSTEP_QOS
@@ -78,8 +105,10 @@ class SimNode(Node):
         self._since = time.monotonic()
         self.wall_per_cycle: list[float] = []
         self.busy_s = 0.0  # wall time in the sim's own work (propagation and publishing)
-        # a wall-clock (steady) timer: with use_sim_time a ROS-time timer would wait for the /clock we publish
-        self._timer = self.create_timer(0.02, self._tick, clock=RclClock(clock_type=ClockType.STEADY_TIME))
+        # a wall-clock (steady) timer: with use_sim_time a ROS-time timer would wait for the /clock we publish;
+        # finer when paced (it releases the cycles waiting for their wall time)
+        self._timer = self.create_timer(0.02 if self.pace is None else 0.005, self._tick,
+                                        clock=RclClock(clock_type=ClockType.STEADY_TIME))
 
     # --- lockstep ------------------------------------------------------------------------------
     def _tick(self) -> None:
@@ -88,10 +117,14 @@ class SimNode(Node):
             missing = self._graph_missing()
             if not missing:
                 self.pub_markers.publish(viz.scene_markers(self.geometry))
-                self._publish(self.stage.step(SimInput()))
+                self._release(self.stage.step(SimInput()))
             elif now - self._since > self.run_config.discovery_timeout_s:
                 self._abort(f"discovery: no match within {self.run_config.discovery_timeout_s:.0f} s for "
                             f"{', '.join(missing)}")
+        elif self.state == "pacing" and self._paced is not None and now >= self._paced[1]:
+            out, _ = self._paced
+            self._paced = None
+            self._publish(out)
         elif self.state == "waiting" and now - self._since > self.run_config.node_timeout_s:
             self._abort(f"{self._who_is_late()} did not answer cycle {self.cycle} within "
                         f"{self.run_config.node_timeout_s:g} s")
@@ -132,9 +165,28 @@ class SimNode(Node):
         try:
             out = self.stage.step(SimInput(mc.command_from_msg(inputs["cmd"]),
                                            mc.measurement_from_msg(inputs["meas"])))
-            self._publish(out)
+            self._release(out)
         finally:
             self.busy_s += time.perf_counter() - started
+
+    def _release(self, out: SimOutput) -> None:
+        """Publish ``out`` now, or — paced — keep it until its wall time comes (``_tick`` publishes it then).
+
+        The end of the run is never held back, nor is anything when unpaced.
+        """
+        if self.pace is None or out.cycle is None or out.end is not None:
+            self._publish(out)
+            return
+        now, t0 = time.monotonic(), float(out.cycle.t0)
+        if self._pace_anchor is None:
+            self._pace_anchor = (now, t0)
+        due = self._pace_anchor[0] + (t0 - self._pace_anchor[1]) / self.pace
+        if now >= due:  # the graph is at or behind the schedule: go on from here, no burst to catch up
+            self._pace_anchor = (now, t0)
+            self._publish(out)
+            return
+        self._paced = (out, due)
+        self.state = "pacing"
 
     # --- output --------------------------------------------------------------------------------
     def _publish(self, out: SimOutput) -> None:
@@ -188,7 +240,8 @@ class SimNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run_standalone(SimNode, argv)
+    pace = check_pace(float(os.environ[PACE_VAR])) if os.environ.get(PACE_VAR) else None
+    return run_standalone(lambda scenario, context=None: SimNode(scenario, context=context, pace=pace), argv)
 
 
 if __name__ == "__main__":

@@ -40,12 +40,13 @@ class VisionConfig:
         metadata={"doc": "paper: the 1984 video chain's image errors, calibrated to Table IV-1 (core/video_errors.py), "
                          "with the report's R | modern: the sub-pixel camera, with its fitted R"},
     )
-    reported_noise: Literal["sensor", "paper", "paper_angle", "table", "modern", "geometric"] = field(
+    reported_noise: Literal["sensor", "paper", "paper_angle", "paper_old", "table", "modern", "geometric"] = field(
         default="sensor",
         metadata={"doc": "the R attached to each measurement: the sensor model's own (sensor: the report's for "
                          "paper, the fitted curves for modern), or a named one: paper (eq [19]-[20], [30]-[33], v "
                          "on the error quaternion as listed), paper_angle (the same with v read as the angle's "
-                         "variance, as Table IV-1 suggests), table (Table IV-1's own σ², log-log in range), "
+                         "variance, as Table IV-1 suggests), paper_old (the old system's: equal axes, 128-line "
+                         "camera), table (Table IV-1's own σ², log-log in range), "
                          "modern (the fitted curves), geometric (σ² (HᵀH)⁻¹ of the solution's own geometry with "
                          "the modern camera's fitted centroid σ)"},
     )
@@ -64,10 +65,14 @@ class VisionConfig:
     sensor_width_m: float = field(default=8.8e-3, metadata={"min": 1e-4, "max": 0.1, "doc": "sensor width, m"})
     sensor_height_m: float = field(default=6.6e-3, metadata={"min": 1e-4, "max": 0.1, "doc": "sensor height, m"})
     focal_long_m: float = field(
-        default=0.050, metadata={"min": 1e-3, "max": 1.0, "doc": "long lens focal length (beyond 15 m), m: 10.1° FOV"}
+        default=0.030,
+        metadata={"min": 1e-3, "max": 1.0, "doc": "long lens focal length (beyond 15 m), m: 16.7° FOV (DOCK's "
+                                                  "FOLLEN=03 read as 0.03 m; the modern profile: 0.050 m, 10.1°)"},
     )
     focal_short_m: float = field(
-        default=0.0052, metadata={"min": 1e-3, "max": 1.0, "doc": "short lens focal length (inside 15 m), m: 80.4° FOV"}
+        default=0.025,
+        metadata={"min": 1e-3, "max": 1.0, "doc": "short lens focal length (inside 15 m), m: 20.0° FOV (DOCK's "
+                                                  "FOLLEN=025 read as 0.025 m; the modern profile: 0.0052 m, 80.4°)"},
     )
     psf_sigma_px: float = field(default=0.8, metadata={"min": 0.3, "max": 5.0, "doc": "Gaussian PSF 1σ, pixels"})
     lamp_peak_dn_at_1m: float = field(
@@ -113,6 +118,11 @@ class VisionConfig:
     )
     motion_compensation: bool = field(
         default=True, metadata={"doc": "shift lamps 1 and 3 to the 4th-flash epoch using the repeated lamp 2"}
+    )
+    interpretation: Literal["mprove", "closed_form"] = field(
+        default="mprove",
+        metadata={"doc": "mprove: P3P starts refined by MPROVE, the choice among exact solutions (Phase 3) | "
+                         "closed_form: ATITUD's weak-perspective branches alone, as the old system (phase2)"},
     )
     motion_model: Literal["centre_lamp", "predicted"] = field(
         default="centre_lamp",

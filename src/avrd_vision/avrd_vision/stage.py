@@ -1,6 +1,7 @@
 """Build the vision stage from its typed scenario sections (the vision node and the scenario layer share this)."""
 from __future__ import annotations
 
+from avrd_common.faults import FaultsConfig
 from avrd_common.geometry import Geometry
 from avrd_common.run_config import RunConfig
 from avrd_common.seeds import derive_seed
@@ -9,5 +10,6 @@ from .config import VisionConfig
 from .core.pipeline import VisionStage
 
 
-def make_vision(vision: VisionConfig, run: RunConfig, seed: int) -> VisionStage:
-    return VisionStage(vision, Geometry(), derive_seed(seed, "vision"), run.image_every_cycles)
+def make_vision(vision: VisionConfig, run: RunConfig, seed: int, *, faults: FaultsConfig | None = None) -> VisionStage:
+    """``faults``: the scenario's faults section (the camera's and the aid's; None: no faults)."""
+    return VisionStage(vision, Geometry(), derive_seed(seed, "vision"), run.image_every_cycles, faults=faults)

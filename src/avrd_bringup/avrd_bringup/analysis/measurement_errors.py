@@ -40,6 +40,7 @@ from scipy.spatial.transform import Rotation
 from avrd_common.constants import LENS_SWITCH_RANGE
 from avrd_common.geometry import Geometry
 from avrd_common.noise_models import TABLE_IV_1
+from avrd_common.profile import PROFILE_DEFAULTS
 from avrd_common.quaternion import canonical, conj, dcm, qmul
 from avrd_common.types import Lens, VisionInput
 from avrd_vision.config import VisionConfig
@@ -85,7 +86,10 @@ def measure_errors(
         raise ValueError("trials must be ≥ 1")
     # the harness chooses among pose solutions with an angular prior: the R a measurement carries plays no part
     # (so the modern sensor can be measured before its R is fitted)
-    cfg = replace(config or VisionConfig(), camera=camera, sensor_model=sensor,  # type: ignore[arg-type]
+    if config is None:  # the lenses of the profile that flies this sensor (modern: avrd_common.profile)
+        lenses = {k: v for k, v in PROFILE_DEFAULTS["modern"]["vision"].items() if k.startswith("focal_")}
+        config = VisionConfig(**lenses) if sensor == "modern" else VisionConfig()
+    cfg = replace(config, camera=camera, sensor_model=sensor,  # type: ignore[arg-type]
                   reported_noise="paper")
     geo = geometry or Geometry()
     rows = []

@@ -14,13 +14,13 @@ import sys
 import threading
 
 from .driver import run_campaign
-from .plan import ENGINES, CampaignInputError
+from .plan import ENGINES, PHASES, CampaignInputError
 from .summary import print_summary
 
 
 def add_arguments(p) -> None:
     """The ``./avrd campaign`` options (for cli.build_parser: ``campaign.add_arguments(p)``)."""
-    p.add_argument("--profiles", default="phase2,phase3", help="comma-separated: phase3,phase2")
+    p.add_argument("--profiles", default="phase2,phase3", help="comma-separated: phase3,phase2,modern")
     p.add_argument("--rates", default="500,1000,2000,3000,4000", help="comma-separated tumble rates, deg/h")
     p.add_argument("--axes", default="pitch,yaw", help="comma-separated tumble axes: yaw,pitch,roll")
     p.add_argument("--runs", type=int, default=10, help="runs per cell (profile × axis × rate)")
@@ -32,6 +32,12 @@ def add_arguments(p) -> None:
     p.add_argument("--engine", choices=ENGINES, default="graph", help="graph: ROS graph per run; pure: no ROS")
     p.add_argument("--keep-bags", dest="keep_bags", action="store_true", help="keep each run's bag in DIR/bags")
     p.add_argument("--run-timeout", dest="run_timeout", type=float, default=300.0, help="wall s per run")
+    p.add_argument("--faults", action="append", default=[], metavar="KEY=VALUE",
+                   help="inject a fault in every run (a key of the scenario's faults section, e.g. "
+                        "frame_drop_probability=0.3; repeatable)")
+    p.add_argument("--phase", choices=PHASES, default="uniform",
+                   help="the target's initial tumble phase: uniform (drawn per run, recorded per row) or faceon "
+                        "(docking face toward the chase)")
     p.add_argument("--json", action="store_true", help="print one JSON object on the last line")
 
 
@@ -92,7 +98,8 @@ def _run(args, out: pathlib.Path) -> dict:
         time_limit_s=getattr(args, "time_limit", 400.0), engine=getattr(args, "engine", "graph"),
         keep_bags=bool(getattr(args, "keep_bags", False)),
         run_timeout_s=getattr(args, "run_timeout", None) or 300.0,
-        progress=not getattr(args, "no_progress", False))
+        progress=not getattr(args, "no_progress", False), faults=getattr(args, "faults", None) or (),
+        phase=getattr(args, "phase", "uniform"))
 
 
 def _build_report(out_dir: str) -> str | None:

@@ -38,6 +38,7 @@ from avrd_common.outcomes import Outcome
 from .plan import (
     AXES,
     ENGINES,
+    PHASES,
     PROFILES,
     CampaignInputError,
     RunSpec,
@@ -45,6 +46,7 @@ from .plan import (
     _positive_float,
     _positive_int,
     num_text,
+    parse_faults,
     parse_names,
     parse_rates,
     plan,
@@ -102,7 +104,7 @@ def _machine() -> dict[str, Any]:
 
 
 def _command(profiles, rates, axes, runs, workers, scheduler, out_dir, seed, time_limit_s, engine, keep_bags,
-             scenario) -> str:
+             scenario, faults=(), phase="uniform") -> str:
     parts = ["./avrd", "campaign", "--profiles", ",".join(profiles), "--rates", ",".join(map(num_text, rates)),
              "--axes", ",".join(axes), "--runs", str(runs), "--workers", str(workers)]
     if scheduler:
@@ -112,6 +114,10 @@ def _command(profiles, rates, axes, runs, workers, scheduler, out_dir, seed, tim
         parts.append("--keep-bags")
     if scenario != "nominal":
         parts += ["--scenario", scenario]
+    for item in faults:
+        parts += ["--faults", item.removeprefix("faults.")]
+    if phase != "uniform":
+        parts += ["--phase", phase]
     return shlex.join(parts)
 
 
@@ -168,6 +174,8 @@ def run_campaign(
     run_timeout_s: float = 300.0,
     fail_run_ids: Iterable[str] = (),
     scenario: str = "nominal",
+    faults: Sequence[str] = (),
+    phase: str = "uniform",
 ) -> dict[str, Any]:
     """Run every (profile, axis, rate, index) not yet in ``out_dir/results.jsonl``; return the summary.
 
@@ -182,6 +190,9 @@ def run_campaign(
     if engine not in ENGINES:
         raise CampaignInputError(f"engine: must be one of {', '.join(ENGINES)}, got {engine!r}")
     time_limit_s = _positive_float(time_limit_s, "time_limit_s")
+    faults = parse_faults(faults)
+    if phase not in PHASES:
+        raise CampaignInputError(f"phase: must be one of {', '.join(PHASES)}, got {phase!r}")
     run_timeout_s = _positive_float(run_timeout_s, "run_timeout_s")
     if isinstance(campaign_seed, bool) or not isinstance(campaign_seed, (int, np.integer)) or campaign_seed < 0:
         raise CampaignInputError(f"campaign_seed: must be an integer >= 0, got {campaign_seed!r}")
@@ -192,10 +203,10 @@ def run_campaign(
         raise CampaignInputError(f"out_dir: {out} exists and is not a directory")
     specs = plan(profiles, rates, axes, runs, int(campaign_seed), scenario=scenario, time_limit_s=time_limit_s,
                  engine=engine, out_dir=str(out), keep_bags=keep_bags, run_timeout_s=run_timeout_s,
-                 fail_run_ids=fail_run_ids)
+                 fail_run_ids=fail_run_ids, faults=faults, phase=phase)
     _check_scenarios(specs)
     identity = {"campaign_seed": int(campaign_seed), "time_limit_s": time_limit_s, "engine": engine,
-                "scenario": scenario}
+                "scenario": scenario, "faults": faults, "phase": phase}
     if (out / CAMPAIGN).is_file():
         _check_same_campaign(out / CAMPAIGN, identity)
     client = _connect(scheduler) if scheduler else None  # unreachable: ValueError before anything is written
@@ -211,9 +222,9 @@ def run_campaign(
             "workers": workers, "scheduler": scheduler, "started": started, "finished": None, "wall_time_s": None,
             "machine": _machine(), "time_limit_s": time_limit_s,
             "command": _command(profiles, rates, axes, runs, workers, scheduler, out, campaign_seed, time_limit_s,
-                                engine, keep_bags, scenario),
-            "engine": engine, "scenario": scenario, "run_timeout_s": run_timeout_s, "keep_bags": keep_bags,
-            "resumed": bool(previous), "skipped_runs": len(done_rows), "total_runs": len(specs)}
+                                engine, keep_bags, scenario, faults, phase),
+            "engine": engine, "scenario": scenario, "faults": faults, "phase": phase, "run_timeout_s": run_timeout_s,
+            "keep_bags": keep_bags, "resumed": bool(previous), "skipped_runs": len(done_rows), "total_runs": len(specs)}
     _write_json(out / CAMPAIGN, meta)
 
     new_rows: list[dict[str, Any]] = []

@@ -7,6 +7,12 @@ Choices where nothing else decides:
   rebuilds exactly that scenario (same overrides text, time limit included) in the graph's single mode.
 * Axes: the named principal tumbles only (``yaw``, ``pitch``, ``roll``; a vector axis does not fit a
   comma-separated list). Profiles: the keys of ``avrd_common.profile.PROFILE_DEFAULTS``.
+* Initial conditions (``--phase``): ``uniform`` (the default of ``./avrd campaign``) draws the target's initial
+  tumble phase about the tumble axis uniformly, from a seed that depends on the cell and index but not the profile;
+  ``faceon`` starts every run with the docking face toward the chase. The report's results depend on it ("depending
+  on initial conditions").
+* Faults (``--faults KEY=VALUE``): extra ``faults.KEY=VALUE`` overrides of every run, after the grid's own, so
+  they are in the row's ``replay`` command too; the row records them (``faults``).
 * Bad input raises :class:`CampaignInputError` (a ValueError whose message starts with the option) from the
   checks below, which the driver calls before anything runs or is written.
 """
@@ -59,10 +65,15 @@ class RunSpec:
     keep_bags: bool = False
     run_timeout_s: float = 300.0
     fail: bool = False
+    faults: tuple[str, ...] = ()  # ``faults.KEY=VALUE`` overrides of every run (``--faults``)
+    phase_deg: float | None = None  # the target's initial tumble phase (None: face-on, the scenario's own start)
 
     def overrides(self) -> list[str]:
-        return [f"target.tumble_axis={self.axis}", f"target.tumble_rate_deg_h={num_text(self.rate_deg_h)}",
-                f"run.time_limit_s={num_text(self.time_limit_s)}"]
+        out = [f"target.tumble_axis={self.axis}", f"target.tumble_rate_deg_h={num_text(self.rate_deg_h)}",
+               f"run.time_limit_s={num_text(self.time_limit_s)}"]
+        if self.phase_deg is not None:
+            out.append(f"target.initial_ypr_deg={phase_ypr_text(self.axis, self.phase_deg)}")
+        return out + list(self.faults)
 
     def replay(self) -> str:
         """The ``./avrd run`` command that repeats this run (graph, single mode)."""
@@ -76,10 +87,34 @@ class RunSpec:
         return shlex.join(parts)
 
 
+PHASES: tuple[str, ...] = ("uniform", "faceon")
+FACEON_YPR_DEG = (180.0, 0.0, 0.0)
+"""The target's face-on start (the scenario default: the docking face toward the chase at −x)."""
+
+
+def phase_deg_of(campaign_seed: int, axis: str, rate_deg_h: float, index: int) -> float:
+    """The initial tumble phase of run ``index`` of a cell, uniform in [0, 360) deg. It does not depend on the
+    profile, so the systems of a campaign meet the same starts (a paired comparison)."""
+    rng = np.random.default_rng(derive_seed(campaign_seed, "phase", axis, float(rate_deg_h), index))
+    return float(np.round(rng.uniform(0.0, 360.0), 3))
+
+
+def phase_ypr_text(axis: str, phase_deg: float) -> str:
+    """``target.initial_ypr_deg`` for a tumble phase about ``axis``: the face-on start turned by the phase about the
+    tumble axis (3-2-1 angles: q₀ ⊙ rot_axis(φ) is yaw 180 + φ, pitch φ or roll φ)."""
+    ypr = list(FACEON_YPR_DEG)
+    ypr[{"yaw": 0, "pitch": 1, "roll": 2}[axis]] += float(phase_deg)
+    return "[" + ",".join(num_text(a) for a in ypr) + "]"
+
+
 def plan(profiles: Sequence[str], rates: Sequence[float], axes: Sequence[str], runs: int, campaign_seed: int,
          *, scenario: str = "nominal", time_limit_s: float = 400.0, engine: str = "pure", out_dir: str = ".",
-         keep_bags: bool = False, run_timeout_s: float = 300.0, fail_run_ids: Iterable[str] = ()) -> list[RunSpec]:
-    """Every (profile, axis, rate, index) of the grid, in that nesting order (inputs already validated)."""
+         keep_bags: bool = False, run_timeout_s: float = 300.0, fail_run_ids: Iterable[str] = (),
+         faults: Sequence[str] = (), phase: str = "faceon") -> list[RunSpec]:
+    """Every (profile, axis, rate, index) of the grid, in that nesting order (inputs already validated).
+
+    ``phase``: ``uniform`` draws each run's initial tumble phase (:func:`phase_deg_of`, recorded per row),
+    ``faceon`` keeps the scenario's start (the docking face toward the chase)."""
     fail = set(fail_run_ids)
     specs = []
     for profile in profiles:
@@ -91,7 +126,8 @@ def plan(profiles: Sequence[str], rates: Sequence[float], axes: Sequence[str], r
                         run_id=rid, profile=profile, axis=axis, rate_deg_h=float(rate), index=index,
                         seed=derive_seed(campaign_seed, profile, axis, float(rate), index), scenario=scenario,
                         time_limit_s=float(time_limit_s), engine=engine, out_dir=str(out_dir), keep_bags=keep_bags,
-                        run_timeout_s=float(run_timeout_s), fail=rid in fail))
+                        run_timeout_s=float(run_timeout_s), fail=rid in fail, faults=tuple(faults),
+                        phase_deg=phase_deg_of(campaign_seed, axis, rate, index) if phase == "uniform" else None))
     return specs
 
 
@@ -122,6 +158,17 @@ def parse_rates(value: Sequence[float] | str) -> list[float]:
             raise CampaignInputError(f"rates: {item!r} must be a finite rate >= 0 deg/h")
         out.append(r)
     return list(dict.fromkeys(out))
+
+
+def parse_faults(items: Sequence[str] | str) -> list[str]:
+    """``--faults KEY=VALUE`` items as ``faults.KEY=VALUE`` overrides (the values are checked with the scenarios)."""
+    from avrd_common.faults import fault_overrides
+    from avrd_common.schema import ConfigError
+
+    try:
+        return fault_overrides([items] if isinstance(items, str) else list(items))
+    except ConfigError as exc:
+        raise CampaignInputError(f"faults: {exc}") from None
 
 
 def _positive_int(value: Any, option: str) -> int:

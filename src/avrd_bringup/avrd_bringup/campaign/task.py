@@ -17,8 +17,9 @@ Choices where nothing else decides:
 * Without ``keep_bags`` a graph run's bag goes to a scratch directory (``$TMPDIR/avrd-<run_id>-*``) that is
   removed once the trajectory is extracted; when the run fails there (the bag cannot be read, the extraction
   raises), the directory is kept and named in the row's error, since the bag is then the evidence.
-* Rows carry three keys beyond the shared format: ``engine``, ``scenario`` and ``detail`` (the runner's
-  reason for an aborted run). The outcome is the plain string of an :class:`avrd_common.outcomes.Outcome`.
+* Rows carry four keys beyond the shared format: ``engine``, ``scenario``, ``detail`` (the runner's
+  reason for an aborted run) and ``faults`` (the ``--faults`` items injected, ``KEY=VALUE``). The outcome is the
+  plain string of an :class:`avrd_common.outcomes.Outcome`.
 """
 from __future__ import annotations
 
@@ -32,6 +33,8 @@ import threading
 import time
 import traceback
 from typing import Any
+
+import numpy as np
 
 from avrd_common.outcomes import Outcome
 
@@ -151,7 +154,7 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         "sim_time_s": None, "fuel_used_kg": None, "misalignment_deg": None, "closing_speed_mps": None,
         "lateral_miss_m": None, "wall_time_s": None, "trajectory": None, "worker_pid": os.getpid(),
         "worker_rss_mb": None, "replay": spec.replay(), "engine": spec.engine, "scenario": spec.scenario,
-        "detail": "",
+        "detail": "", "faults": [f.removeprefix("faults.") for f in spec.faults], "phase_deg": spec.phase_deg,
     }
     try:
         from .. import scenario as scn
@@ -171,6 +174,7 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         else:
             row["outcome"] = _outcome_text(result.outcome)
         if traj is not None:
+            row.update(traj_figures(traj))
             rel = f"{TRAJ_DIR}/{spec.run_id}.npz"
             tj.save(pathlib.Path(spec.out_dir) / rel, traj)
             row["trajectory"] = rel
@@ -180,6 +184,15 @@ def execute(spec: RunSpec) -> dict[str, Any]:
     gc.collect()
     row["worker_rss_mb"] = _rss_mb()
     return row
+
+
+def traj_figures(traj: dict[str, Any]) -> dict[str, float]:
+    """The per-run figures the report shows by rate, from the trajectory: fuel commanded for translation and for
+    attitude (the guidance's split), time without a valid measurement (total and longest stretch)."""
+    hidden, longest = tj.time_hidden(traj)
+    return {"fuel_translation_kg": round(float(np.sum(traj["fuel_translation"])), 4),
+            "fuel_attitude_kg": round(float(np.sum(traj["fuel_attitude"])), 4),
+            "time_hidden_s": round(hidden, 3), "time_hidden_max_s": round(longest, 3)}
 
 
 def _error_tail(exc: BaseException) -> str:
@@ -194,4 +207,4 @@ def _failed_row(spec: RunSpec, exc: BaseException) -> dict[str, Any]:
             "sim_time_s": None, "fuel_used_kg": None, "misalignment_deg": None, "closing_speed_mps": None,
             "lateral_miss_m": None, "wall_time_s": 0.0, "trajectory": None, "worker_pid": None,
             "worker_rss_mb": None, "replay": spec.replay(), "engine": spec.engine, "scenario": spec.scenario,
-            "detail": ""}
+            "detail": "", "faults": [f.removeprefix("faults.") for f in spec.faults], "phase_deg": spec.phase_deg}

@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
+import pathlib
 import sys
 import time
 from typing import Any
@@ -27,6 +29,8 @@ def add_parser(sub) -> None:
                    help="paper: the 1984 video chain calibrated to Table IV-1; modern: the sub-pixel camera")
     p.add_argument("--trials", type=int, default=200, help="random placements per range")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="vision.KEY=VALUE",
+                   help="a vision setting, e.g. vision.interpretation=closed_form (repeatable)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_measure_errors)
     p = sub.add_parser("fit-sensor-models", help="calibrate the paper sensor to Table IV-1, fit the modern sensor's R")
@@ -48,6 +52,8 @@ def add_parser(sub) -> None:
     p.add_argument("--engine", choices=["pure", "graph"], default="pure", help="closed loop: pure cores or ROS graph")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="closed loop: a scenario override (repeatable)")
+    p.add_argument("--bags", nargs="+", default=None, metavar="BAG",
+                   help="closed loop: judge these recorded runs (bag directories, any version) instead of new ones")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_filter_check)
     p = sub.add_parser("batch", help="seeded runs one after another over rates x axes; success, median time, fuel")
@@ -80,8 +86,23 @@ def cmd_measure_errors(args: argparse.Namespace) -> int:
     if args.trials < 2:
         print("avrd: bad input: --trials must be ≥ 2 (a standard deviation needs two samples)", file=sys.stderr)
         return 2
+    config = None
+    if args.overrides:
+        from avrd_common.schema import ConfigError
+
+        from ..scenario import from_mapping
+
+        if any(not o.startswith("vision.") for o in args.overrides):
+            print("avrd: bad input: --set takes vision.* keys here", file=sys.stderr)
+            return 2
+        try:
+            profile = "modern" if args.sensor == "modern" else "phase3"  # the lenses that fly this sensor
+            config = from_mapping({}, args.overrides, profile=profile).vision
+        except (ConfigError, ValueError) as exc:
+            print(f"avrd: bad input: {exc}", file=sys.stderr)
+            return 2
     t = time.perf_counter()
-    rows = measure_errors(camera=args.camera, trials=args.trials, seed=args.seed, sensor=args.sensor)
+    rows = measure_errors(camera=args.camera, trials=args.trials, seed=args.seed, sensor=args.sensor, config=config)
     wall = time.perf_counter() - t
     if args.json:
         print(
@@ -119,6 +140,8 @@ def cmd_measure_errors(args: argparse.Namespace) -> int:
 
 # --- filter consistency --------------------------------------------------------------------------
 def cmd_filter_check(args: argparse.Namespace) -> int:
+    if args.bags:
+        return _bags_check(args)
     if args.closed_loop:
         return _closed_loop_check(args)
     from ..analysis.filter_check import run_filter_check
@@ -160,6 +183,40 @@ def cmd_filter_check(args: argparse.Namespace) -> int:
         f"  time per cycle: position filter {1e3 * out['pos_time_per_cycle_s']:.3f} ms, "
         f"attitude filter {1e3 * out['att_time_per_cycle_s']:.3f} ms   ({out['wall_time_s']:.1f} s)"
     )
+    return 0
+
+
+def _bags_check(args: argparse.Namespace) -> int:
+    """The closed-loop figures of recorded runs (their bags: estimate, covariance and truth of every cycle)."""
+    from ..analysis.consistency import cycle_statistics, summarise
+    from ..trajectory import from_bag
+
+    stats, rows = [], []
+    for given in args.bags:
+        path = pathlib.Path(os.environ.get("AVRD_CALLER_CWD", ".")) / given
+        try:
+            traj = from_bag(path, {"outcome": None, "profile": "", "axis": "", "rate_deg_h": float("nan"), "seed": 0})
+        except Exception as exc:  # noqa: BLE001 - any unreadable bag is the user's input: one line, exit 2
+            print(f"avrd: bad input: {given}: {exc}", file=sys.stderr)
+            return 2
+        st = cycle_statistics(traj)
+        stats.append(st)
+        one = summarise([st])
+        rows.append({"bag": str(given), "cycles": int(len(traj["t"])), **{k: one[k] for k in (
+            "pos_nees", "pos_nis", "att_nees", "att_nis", "pos_inside_3sigma", "att_inside_3sigma")}})
+    out = _json_safe({"pooled": summarise(stats), "runs": rows})
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    p = out["pooled"]
+    print(f"Closed-loop consistency of {len(rows)} recorded run(s):")
+    for key in ("pos_nis", "att_nis", "pos_nees", "att_nees"):
+        v, band = p.get(key), p.get(f"{key}_band")
+        print(f"  {key:9s} {'—' if v is None else f'{v:.3f}'}" + ("" if band is None else
+                                                                  f"  band [{band[0]:.2f}, {band[1]:.2f}]"))
+    for key in ("pos_inside_3sigma", "att_inside_3sigma"):
+        v = p.get(key)
+        print(f"  {key:18s} {'—' if v is None else f'{100 * v:.1f} %'}")
     return 0
 
 

@@ -52,7 +52,7 @@ OUTCOME_COLOURS: dict[Outcome, str] = {
     Outcome.TIME_LIMIT: "tab:purple", Outcome.TARGET_LOST: "tab:olive", Outcome.ABORTED: "tab:gray",
 }
 """Panel-title colour per outcome (looked up with the row's plain string; anything else is black)."""
-PROFILE_COLOURS = {"phase2": "tab:blue", "phase3": "tab:red"}
+PROFILE_COLOURS = {"phase2": "tab:blue", "phase3": "tab:red", "modern": "tab:green"}
 
 Array = NDArray[np.float64]
 
@@ -277,19 +277,20 @@ def summary_figure(summary: Sequence[Mapping[str, Any]], paper: Mapping[tuple[st
         label = PROFILE_LABEL.get(p, p)
         shift = (i - (len(profiles) - 1) / 2.0) * dodge
         cells = sorted((s for s in pooled if s["profile"] == p), key=lambda s: s["rate_deg_h"])
-        sr = [s for s in cells if s["success_rate"] is not None]
+        sr = [s for s in cells if s.get("success_280") is not None]
         if sr:
             x = np.array([s["rate_deg_h"] for s in sr]) + shift
-            y = np.array([s["success_rate"] for s in sr])
-            err = np.array([y - [s["success_lo"] for s in sr], [s["success_hi"] for s in sr] - y])
+            y = np.array([s["success_280"] for s in sr])
+            err = np.array([y - [s["success_280_lo"] for s in sr], [s["success_280_hi"] for s in sr] - y])
             ax_s.errorbar(x, 100 * y, yerr=100 * err, marker="o", capsize=4, color=colour, label=f"ours {label}")
         for ax, key in ((ax_f, "fuel"), (ax_t, "time")):
             unit = "kg" if key == "fuel" else "s"
-            med = [s for s in cells if s[f"{key}_median_{unit}"] is not None]
+            med = [s for s in cells if s.get(f"{key}_280_median_{unit}") is not None]
             if med:
                 x = np.array([s["rate_deg_h"] for s in med]) + shift
-                y = np.array([s[f"{key}_median_{unit}"] for s in med])
-                err = np.array([y - [s[f"{key}_p25_{unit}"] for s in med], [s[f"{key}_p75_{unit}"] for s in med] - y])
+                y = np.array([s[f"{key}_280_median_{unit}"] for s in med])
+                err = np.array([y - [s[f"{key}_280_p25_{unit}"] for s in med],
+                                [s[f"{key}_280_p75_{unit}"] for s in med] - y])
                 ax.errorbar(x, y, yerr=err, marker="o", capsize=4, color=colour, label=f"ours {label} (docked)")
             pts = sorted((k[1], v[0 if key == "time" else 1]) for k, v in paper.items() if k[0] == p)
             fin = [(r, v) for r, v in pts if math.isfinite(v)]
@@ -302,7 +303,7 @@ def summary_figure(summary: Sequence[Mapping[str, Any]], paper: Mapping[tuple[st
                         transform=ax.get_xaxis_transform(), clip_on=False, label=f"paper {label}: ∞")
     ax_t.axhline(TIME_LIMIT, color="0.5", ls="--", lw=0.8, label="280 s limit")
     ax_s.set(xlabel="tumble rate (deg/h)", ylabel="success rate (%)", ylim=(-5, 105),
-             title="docked / completed runs, 95 % Wilson")
+             title="docked within 280 s / completed runs, 95 % Wilson")
     ax_f.set(xlabel="tumble rate (deg/h)", ylabel="fuel (kg)", title="median fuel (IQR), Table IV-2")
     ax_t.set(xlabel="tumble rate (deg/h)", ylabel="time (s)", title="median time of flight (IQR), Table IV-2")
     handles: dict[str, Any] = {}
@@ -313,8 +314,44 @@ def summary_figure(summary: Sequence[Mapping[str, Any]], paper: Mapping[tuple[st
     if handles:  # one legend under the panels, so no data is hidden
         fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=min(len(handles), 6), fontsize=8)
     fig.suptitle("Campaign summary vs MCR-84-502 Table IV-2 (∞ = no chance of docking in 280 s; "
-                 "ours: docked runs, bars = IQR)")
+                 "ours: runs docked within 280 s, bars = IQR)")
     fig.tight_layout(rect=(0.0, 0.08, 1.0, 1.0))
+    fig.savefig(path, dpi=DPI)
+    return path
+
+
+def distributions_figure(rows: Sequence[Mapping[str, Any]], path: pathlib.Path) -> pathlib.Path:
+    """Per profile and rate, the distributions behind Table IV-2: misalignment at docking and the fuel split
+    (runs docked within 280 s), and the time without a valid measurement (all completed runs)."""
+    ok = [r for r in rows if r.get("status") == "ok"]
+    in_time = [r for r in ok if r.get("outcome") == Outcome.DOCKED and (r.get("sim_time_s") or 0.0) <= TIME_LIMIT]
+    profiles = sorted({str(r["profile"]) for r in ok}, key=lambda p: (p != "phase2", p != "phase3", p))
+    rates = sorted({float(r["rate_deg_h"]) for r in ok})
+    fig = Figure(figsize=(15.0, 4.4), dpi=DPI)
+    panels = [("misalignment_deg", in_time, "misalignment at docking (deg)"),
+              ("time_hidden_s", ok, "time without the aid (s)"),
+              ("fuel_translation_kg", in_time, "fuel for translation (kg)"),
+              ("fuel_attitude_kg", in_time, "fuel for attitude (kg)")]
+    width = 0.8 / max(len(profiles), 1)
+    for ax, (key, pool, title) in zip(fig.subplots(1, len(panels)), panels, strict=True):
+        for i, p in enumerate(profiles):
+            data = [[float(r[key]) for r in pool if r["profile"] == p and float(r["rate_deg_h"]) == rate
+                     and r.get(key) is not None] for rate in rates]
+            pos = [j + (i - (len(profiles) - 1) / 2.0) * width for j in range(len(rates))]
+            keep = [(d, x) for d, x in zip(data, pos, strict=True) if d]
+            if keep:
+                bp = ax.boxplot([d for d, _ in keep], positions=[x for _, x in keep], widths=0.9 * width,
+                                patch_artist=True, manage_ticks=False)
+                for box in bp["boxes"]:
+                    box.set_facecolor(PROFILE_COLOURS.get(p, "0.7"))
+                    box.set_alpha(0.6)
+            ax.plot([], [], color=PROFILE_COLOURS.get(p, "0.7"), lw=6, alpha=0.6, label=PROFILE_LABEL.get(p, p))
+        ax.set_xticks(range(len(rates)), [_rate_text(r) for r in rates])
+        ax.set(xlabel="tumble rate (deg/h)", title=title)
+        ax.grid(alpha=0.3, axis="y")
+    fig.axes[0].legend(fontsize=8)
+    fig.suptitle("Distributions per rate (boxes: quartiles; whiskers 1.5 IQR)")
+    fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     return path
 
@@ -398,6 +435,8 @@ def build_figures(campaign_dir: pathlib.Path, rows: Sequence[Mapping[str, Any]],
 
     attempt("Summary: success rate, median fuel and time vs tumble rate", summary_figure, summary, paper,
             fig_dir / "summary.png")
+    attempt("Distributions per rate: misalignment, time without the aid, fuel for translation and attitude",
+            distributions_figure, rows, fig_dir / "distributions.png")
 
     ok = [r for r in rows if r.get("status") == "ok"]
     cells: dict[tuple[str, float], list[Mapping[str, Any]]] = {}

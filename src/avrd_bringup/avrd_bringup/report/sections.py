@@ -27,6 +27,7 @@ from .tables import (
     _ratio,
     _stats_row,
     _success,
+    _success_280,
     _table,
     table_iv1_rows,
 )
@@ -114,10 +115,12 @@ def _section_completeness(campaign: dict[str, Any] | None, clean: list[dict[str,
 def _section_table_iv2(summary: list[dict[str, Any]]) -> list[str]:
     lines = ["## Table IV-2: fuel use and time of flight, old (Phase 2) and new (Phase 3) systems", "",
              "Paper values: project reading of Table IV-2 (OCR column groups swapped, docs/seed-digest.md §5). "
-             "Ours: median [25th, 75th percentile] over the docked runs; *paper-style* median: over all completed "
-             "runs with a run not docked within 280 s counted as ∞ (how the paper's ∞ entries arise). Success: "
-             "docked / completed runs, 95 % Wilson interval. Misalignment: median over docked runs. "
-             "Failed/timeout: software failures, not in the rates.", ""]
+             "Counted as the report counted (its runs stopped at 280 s): **docked** means docked within 280 s, and "
+             "ours are the median [25th, 75th percentile] over those runs; success within 280 s with its 95 % Wilson "
+             "interval, then success at any time (our runs go on to the time limit). *Paper-style* median: over all "
+             "completed runs with a run not docked within 280 s counted as ∞ (how the paper's ∞ entries arise). "
+             "Fuel split: the guidance's commanded fuel for translation / attitude (medians). Hidden: time without a "
+             "valid measurement of the aid (median over completed runs). Failed/timeout: software failures.", ""]
     others = sorted({s["axis"] for s in summary if s["axis"] not in (POOLED, "pitch", "yaw")})
     if others:
         lines += [f"Note: Table IV-2 is for pitch or yaw tumble; the pooled rows below also hold runs about "
@@ -125,8 +128,8 @@ def _section_table_iv2(summary: list[dict[str, Any]]) -> list[str]:
     pooled = {(s["profile"], s["rate_deg_h"]): s for s in summary if s["axis"] == POOLED}
     keys = sorted(set(pooled) | set(PAPER_TABLE_IV2), key=lambda k: (_profile_key(k[0]), k[1]))
     header = ["system", "rate (deg/h)", "paper time (s)", "ours time (s)", "paper fuel (kg)", "ours fuel (kg)",
-              "ours paper-style time / fuel", "docked", "success [95 % CI]", "crashed", "misalign. (deg)",
-              "not docked in 280 s", "failed/timeout"]
+              "docked ≤ 280 s [95 % CI]", "docked any time", "crashed", "misalign. (deg)",
+              "fuel transl. / att. (kg)", "hidden (s)", "paper-style time / fuel", "failed/timeout"]
     rows = []
     for key in keys:
         paper = PAPER_TABLE_IV2.get(key)
@@ -134,14 +137,21 @@ def _section_table_iv2(summary: list[dict[str, Any]]) -> list[str]:
         base = [label, _rate(key[1]), _paper_cell(paper[0] if paper else None, 0)]
         s = pooled.get(key)
         if s is None:
-            rows.append(base[:3] + ["no runs", _paper_cell(paper[1] if paper else None, 1)] + ["no runs"] * 8)
+            rows.append(base[:3] + ["no runs", _paper_cell(paper[1] if paper else None, 1)] + ["no runs"] * 9)
             continue
         rows.append(base + [
-            _med_iqr(s["time_median_s"], s["time_p25_s"], s["time_p75_s"], 1),
+            _med_iqr(s["time_280_median_s"], s["time_280_p25_s"], s["time_280_p75_s"], 1),
             _paper_cell(paper[1] if paper else None, 1),
-            _med_iqr(s["fuel_median_kg"], s["fuel_p25_kg"], s["fuel_p75_kg"], 2),
+            _med_iqr(s["fuel_280_median_kg"], s["fuel_280_p25_kg"], s["fuel_280_p75_kg"], 2),
+            _success_280(s),
+            f"{s['docked']}/{s['completed']} ({_pct(s['success_rate'])})",
+            str(s["crashed"]),
+            _med_iqr(s["misalignment_280_median_deg"], s["misalignment_280_p25_deg"], s["misalignment_280_p75_deg"],
+                     1),
+            f"{_f(s['fuel_translation_median_kg'], 2)} / {_f(s['fuel_attitude_median_kg'], 2)}",
+            _f(s["time_hidden_median_s"], 0),
             f"{_f(s['paper_style_time_s'], 1)} / {_f(s['paper_style_fuel_kg'], 2)}",
-            *_stats_row(s),
+            f"{s['failed']}/{s['timeout']}",
         ])
     lines += _table(header, rows) + [""]
     axis_rows = [s for s in summary if s["axis"] != POOLED]

@@ -2,7 +2,10 @@
 
 Choices where MCR-84-502 or the issue is unclear (all documented in the report too):
 
-* Success rate = docked / *completed* runs (``status == "ok"``). Failed or timed-out runs are software
+* **Counted as the report counted** (its runs stopped at 280 s): the headline success is *docked within 280 s*
+  over completed runs, and the headline medians (time, fuel, misalignment, the fuel's translation/attitude split)
+  are over the runs docked within 280 s; success at any time (our runs go on to the time limit) comes second.
+* Success rate (any time) = docked / *completed* runs (``status == "ok"``). Failed or timed-out runs are software
   failures, not docking outcomes; they are counted separately (``failed``, ``timeout``) and listed.
 * "Not docked within 280 s" (the paper's ∞*, :data:`avrd_common.constants.TIME_LIMIT`) = completed runs with
   ``outcome != "docked"`` or ``sim_time_s > 280``; its share is over completed runs.
@@ -31,7 +34,7 @@ from avrd_common.stats import quartiles, wilson_interval
 from ..campaign.summary import summarise_runs
 
 STATUSES = ("ok", "failed", "timeout")
-PROFILE_ORDER = ("phase2", "phase3")
+PROFILE_ORDER = ("phase2", "phase3", "modern")
 POOLED = "all"
 """The ``axis`` value of a summary pooled over tumble axes."""
 
@@ -77,7 +80,8 @@ def clean_row(row: Any) -> tuple[dict[str, Any] | None, str]:
         "replay": str(row.get("replay") or ""),
     }
     for key in ("sim_time_s", "fuel_used_kg", "misalignment_deg", "closing_speed_mps", "lateral_miss_m",
-                "wall_time_s", "worker_rss_mb"):
+                "wall_time_s", "worker_rss_mb", "fuel_translation_kg", "fuel_attitude_kg", "time_hidden_s",
+                "time_hidden_max_s", "phase_deg"):
         out[key] = _num(row.get(key))
     return out, ""
 
@@ -104,7 +108,27 @@ def _summarise_cell(profile: str, axis: str, rate: float, cell: list[dict[str, A
     ps_ok = n > 0 and all(v is not None for v in ps_time + ps_fuel)
     failed = sum(1 for r in cell if r["status"] == "failed")
     timeout = sum(1 for r in cell if r["status"] == "timeout")
+    # counted as the report counted: runs stopped at 280 s, so "docked" means docked within 280 s
+    in_time = [r for r in ok if docked_in_time(r)]
+    k280 = len(in_time)
+    lo280, hi280 = wilson_interval(k280, n)
+    t280 = quartiles([r["sim_time_s"] for r in in_time if r["sim_time_s"] is not None])
+    f280 = quartiles([r["fuel_used_kg"] for r in in_time if r["fuel_used_kg"] is not None])
+    ftr = quartiles([r.get("fuel_translation_kg") for r in in_time if r.get("fuel_translation_kg") is not None])
+    fat = quartiles([r.get("fuel_attitude_kg") for r in in_time if r.get("fuel_attitude_kg") is not None])
+    hid = quartiles([r.get("time_hidden_s") for r in ok if r.get("time_hidden_s") is not None])
+    mis_q = quartiles([r["misalignment_deg"] for r in in_time if r["misalignment_deg"] is not None])
     return {
+        "docked_280": k280,
+        "success_280": k280 / n if n else None,
+        "success_280_lo": lo280 if n else None,
+        "success_280_hi": hi280 if n else None,
+        "time_280_median_s": t280[0], "time_280_p25_s": t280[1], "time_280_p75_s": t280[2],
+        "fuel_280_median_kg": f280[0], "fuel_280_p25_kg": f280[1], "fuel_280_p75_kg": f280[2],
+        "fuel_translation_median_kg": ftr[0], "fuel_attitude_median_kg": fat[0],
+        "time_hidden_median_s": hid[0], "time_hidden_p25_s": hid[1], "time_hidden_p75_s": hid[2],
+        "misalignment_280_median_deg": mis_q[0], "misalignment_280_p25_deg": mis_q[1],
+        "misalignment_280_p75_deg": mis_q[2],
         "profile": profile,
         "axis": axis,
         "rate_deg_h": rate,

@@ -16,7 +16,7 @@ from typing import Any
 
 from .stats import INF, _num
 
-PROFILE_LABEL = {"phase2": "old (Phase 2)", "phase3": "new (Phase 3)"}
+PROFILE_LABEL = {"phase2": "old (Phase 2)", "phase3": "new (Phase 3)", "modern": "modern (Phase 3 improved)"}
 
 PAPER_TABLE_IV2: dict[tuple[str, float], tuple[float, float]] = {
     ("phase3", 1000.0): (192.0, 28.4),
@@ -83,6 +83,13 @@ def _paper_cell(value: float | None, nd: int) -> str:
     if value is None:
         return "— (not in paper)"
     return "∞ (no chance in 280 s)" if math.isinf(value) else _f(value, nd)
+
+
+def _success_280(s: dict[str, Any]) -> str:
+    if s.get("success_280") is None:
+        return "—"
+    return f"{s['docked_280']}/{s['completed']} {_pct(s['success_280'])} [{_pct(s['success_280_lo'])}, " \
+           f"{_pct(s['success_280_hi'])}]"
 
 
 def _success(s: dict[str, Any]) -> str:

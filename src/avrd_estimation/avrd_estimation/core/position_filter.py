@@ -275,7 +275,10 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
                     s_att = propes.attitude_sigma(t + 0.5 * float(d) - self._imu[0],
                                                   math.radians(cfg.imu_attitude_sigma_deg),
                                                   math.radians(cfg.imu_rate_sigma_deg_s))
-                cov, known = propes.firing_error_cov(f_body, float(self._sigmas[j]), self._mis, s_att), True
+                if cfg.thrust_error_model == "isotropic":  # the old system: equal, uncorrelated directions
+                    cov, known = (mag * float(self._sigmas[j])) ** 2 * np.eye(3), True
+                else:
+                    cov, known = propes.firing_error_cov(f_body, float(self._sigmas[j]), self._mis, s_att), True
             else:
                 cov, known = mag * mag * (1.0 + self._sigmas[j] ** 2) * np.eye(3), False
             out.append(propes.Firing((self._serial, j), t, t + float(d), f_body, mag, cov, known,

@@ -9,7 +9,7 @@ docs/seed-digest.md §3.3):
 * roll (x)           ↔ couples 10+11 (+τx) and 12+13 (−τx).
 
 Used by the pulse allocation on the run path (:mod:`.allocate`) and by the reference SELECT/TABLE2
-(:mod:`.table2_reference`). TORQUE and FORCE (the sums Σ F1(j)E(j)·AK2/AK3) are :func:`net_force_torque`.
+(:mod:`.select`). TORQUE and FORCE (the sums Σ F1(j)E(j)·AK2/AK3) are :func:`net_force_torque`.
 """
 from __future__ import annotations
 

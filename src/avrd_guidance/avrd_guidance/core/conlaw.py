@@ -77,8 +77,14 @@ def translation_control(
     profile: Profile = "phase3",
     final_approach: bool = False,
     backaway_dir: np.ndarray | None = None,
+    contact_speed_mps: float | None = None,
 ) -> TranslationCommand:
-    """Velocity command toward the goal box (or away, when ``backaway_dir`` is given) → body impulse."""
+    """Velocity command toward the goal box (or away, when ``backaway_dir`` is given) → body impulse.
+
+    ``contact_speed_mps`` overrides the configured closing-speed floor of the final approach (the whole-interval
+    allocation needs one above half its axial quantum, or the chase would stop short: nothing smaller fires).
+    """
+    floor = config.contact_speed_mps if contact_speed_mps is None else float(contact_speed_mps)
     frac, dv_db = deadbands(config, profile)
     a_c = np.asarray(a_c, dtype=float)
     err = np.asarray(goal, dtype=float) - np.asarray(chase_pos, dtype=float)
@@ -93,11 +99,11 @@ def translation_control(
         err_b = np.where(np.abs(err_b) > box, err_b, 0.0)
         v_cmd = a_c.T @ (err_b / config.desired_time_s)
         speed = float(np.linalg.norm(v_cmd))
-        cap = speed_cap(tip_distance, config)
-        if speed > cap:
-            v_cmd *= cap / speed
-        elif final_approach and 0.0 < speed < config.contact_speed_mps:
-            v_cmd *= config.contact_speed_mps / speed
+        wanted = min(speed, speed_cap(tip_distance, config))
+        if final_approach:
+            wanted = max(wanted, floor)
+        if speed > 0.0:
+            v_cmd *= wanted / speed
         v_des = goal_vel + v_cmd
     dv_b = a_c @ (v_des - np.asarray(chase_vel, dtype=float))
     dv_b = np.where(np.abs(dv_b) >= dv_db, dv_b, 0.0)
@@ -122,17 +128,45 @@ def aid_loss_backaway(aid_lost_cycles: int, range_m: float, config: GuidanceConf
 
 
 def attitude_control(
-    errors: np.ndarray, error_rates: np.ndarray, inertia_diag: np.ndarray, config: GuidanceConfig
+    errors: np.ndarray, error_rates: np.ndarray, inertia_diag: np.ndarray, config: GuidanceConfig,
+    rate_max: np.ndarray | None = None, time_constant_s: float | None = None,
 ) -> np.ndarray:
-    """Angular impulse (N·m·s, chase axes) from (roll, pitch, yaw) errors and their rates (rad, rad/s)."""
+    """Angular impulse (N·m·s, chase axes) from (roll, pitch, yaw) errors and their rates (rad, rad/s).
+
+    ``rate_max`` (rad/s per axis) and ``time_constant_s`` override the configured cap and time constant: the
+    whole-interval (``table2``) allocation sizes them to its quanta (one thruster's rate change per interval, the
+    interval itself), so the request is whole quanta or nothing.
+    """
     e = np.asarray(errors, dtype=float)
     ed = np.asarray(error_rates, dtype=float)
     db_e = np.radians(config.att_deadband_deg)
     db_r = np.radians(config.att_rate_deadband_deg_s)
-    w_max = np.radians(config.att_rate_max_deg_s)
+    w_max = np.radians(config.att_rate_max_deg_s) if rate_max is None else np.asarray(rate_max, dtype=float)
+    tau = config.att_time_constant_s if time_constant_s is None else float(time_constant_s)
     outside = np.abs(e) > db_e
-    w_cmd = np.where(outside, -np.clip(e / config.att_time_constant_s, -w_max, w_max), 0.0)
+    w_cmd = np.where(outside, -np.clip(e / tau, -w_max, w_max), 0.0)
     dw = w_cmd - ed
     quiet = (~outside & (np.abs(ed) <= db_r)) | (np.abs(dw) <= db_r)
     dw = np.where(quiet, 0.0, dw)
     return np.asarray(inertia_diag, dtype=float) * dw
+
+
+def attitude_control_quanta(errors: np.ndarray, error_rates: np.ndarray, inertia_diag: np.ndarray,
+                            rate_quanta: np.ndarray, interval_s: float, latency_s: float,
+                            config: GuidanceConfig) -> np.ndarray:
+    """Angular impulse (N·m·s, chase axes) for whole-interval firing (``allocation: table2``): bang-bang in whole
+    rate quanta q (one thruster's rate change over an interval, :func:`.select.rate_quanta`).
+
+    Per axis the wanted rate is one quantum toward zero error while the error is larger than what stopping costs
+    — q (Δt/2 + latency): the travel during the stopping interval and the command latency — plus the error
+    deadband, and zero inside; the impulse asks for the rate change, which SELECT rounds to whole quanta. So a
+    correction is a fire-coast-stop sequence and the limit cycle stays about one quantum's travel wide (≈ 5°
+    with 160 N at 0.75 m on the chase), instead of the overshoot a proportional law gives with such quanta.
+    """
+    e = np.asarray(errors, dtype=float)
+    ed = np.asarray(error_rates, dtype=float)
+    q = np.asarray(rate_quanta, dtype=float)
+    stop = q * (0.5 * interval_s + latency_s) + np.radians(config.att_deadband_deg)
+    w_cmd = np.where(np.abs(e) > stop, -np.sign(e) * q, 0.0)
+    return np.asarray(inertia_diag, dtype=float) * (w_cmd - ed)
+

@@ -56,9 +56,10 @@ from avrd_common.types import (
 )
 
 from ..config import GuidanceConfig
+from .conlaw import chase_inertia_diag
 from .rpy import aid_centering_errors, predicted_rpy_errors, target_body_rate
 from .setgol import predict_attitude_rk2
-from .thrust import Knowledge, acquire, lens_for_range, plan, unseen_dv
+from .thrust import Knowledge, acquire, centres_aid, lens_for_range, plan, unseen_dv, unseen_rate
 
 
 def _finite_array(x: object, shape: tuple[int, ...]) -> np.ndarray | None:
@@ -158,8 +159,14 @@ class PaperGuidance:
             return self._hold(cycle, t_cmd, "no IMU sample yet", lens)
         tgt = self._target(att, meas)
 
-        w_c = np.asarray(self._imu.rate_body, dtype=float)
-        q_c = qt.integrate_body_rate(qt.normalize(self._imu.attitude), w_c, max(t_cmd - self._imu.t, 0.0))
+        w_imu = np.asarray(self._imu.rate_body, dtype=float)
+        # the chase's rate and attitude at the command time: the IMU's, plus what the previous command's firing
+        # still did after the IMU sample (a whole-interval firing is half unseen at the epoch)
+        dt_imu = max(t_cmd - self._imu.t, 0.0)
+        dw, lag = unseen_rate(self._last, self.layout, self._imu.t, t_cmd, chase_inertia_diag(self.mass))
+        w_c = w_imu + dw
+        q_c = qt.integrate_body_rate(qt.normalize(self._imu.attitude), w_imu + dw * (lag / dt_imu if dt_imu else 0.0),
+                                     dt_imu)
         a_c = qt.dcm(q_c)
         dt = max(t_cmd - pos.t, 0.0)
         dv = unseen_dv(self._last, self.layout, pos.t, t_cmd, a_c, self.mass)
@@ -175,6 +182,7 @@ class PaperGuidance:
             return self._command(cycle, t_cmd, durations, status, meas, x_cmd)
         q_t, l_t, t_att = tgt
 
+        centre = self.profile == "phase2" or centres_aid(float(np.linalg.norm(x_cmd)), self.config)
         if self.profile == "phase3":
             q_t_epoch = predict_attitude_rk2(q_t, l_t, self._inv_i_t, pos.t - t_att) if pos.t > t_att else q_t
             w_t_epoch = target_body_rate(q_t_epoch, l_t, self._inv_i_t)
@@ -184,6 +192,7 @@ class PaperGuidance:
             w_t = target_body_rate(q_t_cmd, l_t, self._inv_i_t)
         else:
             q_t_cmd, w_t = q_t, np.zeros(3)
+        if centre:
             x_img = _finite_array(meas.chase_position, (3,)) if meas.valid else None
             errors = aid_centering_errors(x_cmd if x_img is None else x_img, a_c, qt.dcm(q_t_cmd),
                                           self.geometry.lamps, self.geometry.camera_offset)

@@ -22,10 +22,12 @@ straight path is clear, no misalignment allowance is added, and the fixture tips
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
+from avrd_common import constants as c
 from avrd_common import quaternion as qt
 from avrd_common.geometry import Geometry, ThrusterLayout
 from avrd_common.types import GuidanceStatus, Lens, ThrusterCommand
@@ -36,12 +38,14 @@ from .conlaw import (
     Profile,
     aid_loss_backaway,
     attitude_control,
+    attitude_control_quanta,
     chase_inertia_diag,
     needs_backaway,
     translation_control,
 )
 from .modgol import cylinder_distance, modify_goal
 from .rpy import rpy_error_rates, rpy_errors
+from .select import rate_quanta, whole_interval_firing
 from .setgol import set_goal
 
 
@@ -79,12 +83,19 @@ def plan(
     pos_state = np.concatenate([k.chase_pos, k.chase_vel])
     if errors is None:
         errors = rpy_errors(k.chase_pos, a_c, a_t, h_dt)
-    # the old system (phase 2) steers its attitude to centre the lights in the image (§V.A)
-    aid = (geometry.lamps, geometry.camera_offset) if profile == "phase2" else None
+    # the old system (phase 2) steers its attitude to centre the lights in the image (§V.A); so does the
+    # whole-interval allocation far out (centres_aid)
+    centre = profile == "phase2" or centres_aid(float(np.linalg.norm(k.chase_pos)), config)
+    aid = (geometry.lamps, geometry.camera_offset) if centre else None
     rates = rpy_error_rates(pos_state, k.q_c, k.w_c_body, k.q_t, k.w_t_body, h_dt, aid=aid)
 
-    goal = set_goal(k.chase_pos, a_c, k.q_t, k.l_t, k.pos_cov, h_dt, h_dc, config, anticipate, rate_body=k.w_t_body,
-                    misalign_margin=profile == "phase3")
+    goal_config = config
+    if config.allocation == "table2":  # no allowance inside the attitude limit cycle whole quanta leave
+        cycle_deg = float(np.degrees(np.max(_table2_stop(layout, k.mass, config)[1:])))
+        goal_config = dataclasses.replace(config, misalign_start_deg=max(config.misalign_start_deg, cycle_deg),
+                                          misalign_full_deg=max(config.misalign_full_deg, cycle_deg + 1.0))
+    goal = set_goal(k.chase_pos, a_c, k.q_t, k.l_t, k.pos_cov, h_dt, h_dc, goal_config, anticipate,
+                    rate_body=k.w_t_body, misalign_margin=profile == "phase3")
     mod = modify_goal(k.chase_pos, goal.position, config.safe_radius_m, config.detour_step_deg)
     goal_pos, goal_vel = mod.goal, (np.zeros(3) if mod.modified else goal.velocity)
 
@@ -96,11 +107,14 @@ def plan(
     back = needs_backaway(sigma, clearance, config) or aid_loss_backaway(k.aid_lost_cycles, rng, config)
     away = k.chase_pos / rng if back and rng > 0.0 else None
     final = (not mod.modified) and goal.misalign_allowance_m == 0.0 and tip_distance < config.final_approach_m
+    floor = None
+    if config.allocation == "table2":  # above half the axial whole-interval quantum, so it always fires
+        floor = max(config.contact_speed_mps, 0.55 * float(layout.force_matrix[0, 0]) * c.CYCLE_DT / k.mass)
     tc = translation_control(
-        k.chase_pos, k.chase_vel, goal_pos, goal_vel, a_c, k.mass, tip_distance, config, profile, final, away
+        k.chase_pos, k.chase_vel, goal_pos, goal_vel, a_c, k.mass, tip_distance, config, profile, final, away,
+        floor,
     )
-    torque_impulse = attitude_control(errors, rates, chase_inertia_diag(k.mass), config)
-    durations = impulse_durations(tc.impulse_body, torque_impulse, layout, config.max_pulse_s, config.min_pulse_s)
+    torque_impulse, durations, fuel_trans = _allocate(tc.impulse_body, errors, rates, k.mass, config, layout)
 
     mode = "box" if tc.in_box else "approach"
     mode = "backaway" if back else "detour" if mod.modified else "final" if final else mode
@@ -113,7 +127,53 @@ def plan(
         modgol_closest_m=mod.closest_approach, clearance_m=clearance, sigma_m=sigma,
         aid_lost_cycles=int(k.aid_lost_cycles), dv_body=tc.dv_body, torque_impulse=torque_impulse,
     )
+    _book_fuel(status, durations, fuel_trans, layout)
     return durations, status
+
+
+def centres_aid(range_m: float, config: GuidanceConfig) -> bool:
+    """Whether the attitude law centres the aid in the image rather than aligning with the docking axis: with
+    whole-interval firing (``table2``) beyond ``table2_centre_aid_beyond_m``."""
+    beyond = config.table2_centre_aid_beyond_m
+    return config.allocation == "table2" and beyond > 0.0 and range_m > beyond
+
+
+def _table2_stop(layout: ThrusterLayout, mass: float, config: GuidanceConfig) -> np.ndarray:
+    """Per axis, the error (rad) inside which the whole-interval attitude law stops rather than turns: the travel
+    while stopping plus the command latency, plus the deadband (:func:`.conlaw.attitude_control_quanta`)."""
+    q = rate_quanta(layout, chase_inertia_diag(mass), c.CYCLE_DT)
+    return q * (0.5 * c.CYCLE_DT + c.COMMAND_OFFSET - c.MEASUREMENT_OFFSET) + np.radians(config.att_deadband_deg)
+
+
+def _allocate(impulse_body: np.ndarray, errors: np.ndarray, rates: np.ndarray, mass: float, config: GuidanceConfig,
+              layout: ThrusterLayout) -> tuple[np.ndarray, np.ndarray, float]:
+    """(torque impulse asked for, durations, the fuel the translation alone would use) per ``config.allocation``.
+
+    ``table2``: the attitude law's rate cap is one thruster's whole-interval rate change and its time constant the
+    interval, and SELECT fires the nearest whole-interval set (:func:`.select.whole_interval_firing`); ``modern``:
+    the configured law and proportional pulses (:func:`.allocate.impulse_durations`). The translation-only fuel
+    (the same allocation with no torque asked) splits the cycle's fuel into translation and attitude.
+    """
+    inertia = chase_inertia_diag(mass)
+    if config.allocation == "table2":
+        t = c.CYCLE_DT
+        latency = c.COMMAND_OFFSET - c.MEASUREMENT_OFFSET
+        torque = attitude_control_quanta(errors, rates, inertia, rate_quanta(layout, inertia, t), t, latency, config)
+        durations = whole_interval_firing(impulse_body, torque, layout, t, config.table2_torque_weight)
+        trans_only = whole_interval_firing(impulse_body, np.zeros(3), layout, t, config.table2_torque_weight)
+    else:
+        torque = attitude_control(errors, rates, inertia, config)
+        durations = impulse_durations(impulse_body, torque, layout, config.max_pulse_s, config.min_pulse_s)
+        trans_only = impulse_durations(impulse_body, np.zeros(3), layout, config.max_pulse_s, config.min_pulse_s)
+    return torque, durations, c.FUEL_PER_IMPULSE * float(layout.forces @ trans_only)
+
+
+def _book_fuel(status: GuidanceStatus, durations: np.ndarray, fuel_translation: float, layout: ThrusterLayout) -> None:
+    """The cycle's commanded fuel, split: translation (what the force request alone would use, at most the total)
+    and attitude (the rest)."""
+    total = c.FUEL_PER_IMPULSE * float(layout.forces @ np.asarray(durations, dtype=float))
+    status.fuel_translation_kg = min(fuel_translation, total)
+    status.fuel_attitude_kg = total - status.fuel_translation_kg
 
 
 def unseen_dv(
@@ -129,6 +189,22 @@ def unseen_dv(
         return np.zeros(3)
     on = np.clip(np.minimum(last.t + last.durations, t_to) - max(last.t, t_from), 0.0, None)
     return np.asarray(a_c, dtype=float).T @ (layout.force_matrix @ on) / mass
+
+
+def unseen_rate(last: ThrusterCommand | None, layout: ThrusterLayout, t_from: float, t_to: float,
+                inertia_diag: np.ndarray) -> tuple[np.ndarray, float]:
+    """(body-rate change, rad/s; its mean lag, s) from the part of the previous command fired between t_from and
+    t_to: the IMU's rate refers to the 4th flash, and a whole-interval firing is still turning the chase until the
+    new command time (half of it is unseen). The lag is when, on average, that change happened before t_to."""
+    if last is None or not t_to > t_from:
+        return np.zeros(3), 0.0
+    start = np.maximum(last.t, t_from)
+    end = np.minimum(last.t + np.asarray(last.durations, dtype=float), t_to)
+    on = np.clip(end - start, 0.0, None)
+    dw = (layout.torque_matrix @ on) / np.asarray(inertia_diag, dtype=float)
+    total = float(on.sum())
+    lag = float(np.sum(on * (t_to - 0.5 * (start + end)))) / total if total > 0.0 else 0.0
+    return dw, lag
 
 
 def lens_for_range(range_m: float, config: GuidanceConfig) -> Lens:
@@ -158,9 +234,9 @@ def acquire(k: Knowledge, config: GuidanceConfig, layout: ThrusterLayout, geomet
                                  geometry.camera_offset)
     rates = np.arctan2(np.sin(later - errors), np.cos(later - errors)) / dt
     tc = translation_control(k.chase_pos, k.chase_vel, goal, np.zeros(3), a_c, k.mass, rng, config, profile)
-    torque_impulse = attitude_control(errors, rates, chase_inertia_diag(k.mass), config)
-    durations = impulse_durations(tc.impulse_body, torque_impulse, layout, config.max_pulse_s, config.min_pulse_s)
+    torque_impulse, durations, fuel_trans = _allocate(tc.impulse_body, errors, rates, k.mass, config, layout)
     status = GuidanceStatus(cycle=-1, t=float("nan"), mode="acquire", goal=goal, setgol_goal=goal,
                             goal_velocity=np.zeros(3), range_m=rng, rpy_errors=errors, rpy_error_rates=rates,
                             aid_lost_cycles=int(k.aid_lost_cycles), dv_body=tc.dv_body, torque_impulse=torque_impulse)
+    _book_fuel(status, durations, fuel_trans, layout)
     return durations, status

@@ -24,6 +24,13 @@ initial state, the thrust errors and the IMU. Same seed and commands ⇒ bit-ide
 Choices: every command draws 14 thrust errors (one per thruster, used by those that fire), so the stream
 does not depend on which thrusters fire; a firing's magnitude factor 1 + ε is clipped at 0. A thruster
 commanded on while the tank is empty ends the run as ``fuel_exhausted``.
+
+Faults (the ``faults`` section, :mod:`avrd_common.faults`; all act from ``faults.start_s``): a stuck-off thruster
+gives no thrust whatever is commanded, a stuck-on one fires at full force (its firing's 1 + ε) from ``start_s``
+for ``stuck_on_duration_s`` whatever is commanded; both switch exactly at those times (the sub-steps are split
+there, as at a commanded switch-off). ``thrust_bias`` scales the force and the fuel flow of every firing commanded
+from ``start_s`` on; ``imu_rate_bias_deg_s`` is added to the IMU's rate (:mod:`.imu`). The faults draw no random
+number, so every stream is the same as without them, and a section at its defaults runs the fault-free code.
 """
 from __future__ import annotations
 
@@ -35,6 +42,7 @@ import numpy as np
 from avrd_common import constants as c
 from avrd_common import quaternion as qt
 from avrd_common.constants import N_THRUSTERS
+from avrd_common.faults import NO_FAULTS, FaultsConfig
 from avrd_common.geometry import Geometry, ThrusterLayout
 from avrd_common.outcomes import Outcome
 from avrd_common.types import ChaseTruth, CycleInput, EndState, FlashTruth, Lens, TargetTruth, ThrusterCommand
@@ -55,7 +63,7 @@ class TruthModel:
 
     def __init__(self, target: TargetConfig, chase: ChaseConfig, imu: ImuConfig, layout: ThrusterLayout,
                  geometry: Geometry, seed: int, step: float = c.FLASH_DT, time_limit: float = 600.0,
-                 docking_radius: float = c.DOCKING_RADIUS) -> None:
+                 docking_radius: float = c.DOCKING_RADIUS, faults: FaultsConfig | None = None) -> None:
         if not (math.isfinite(step) and step > 0.0):
             raise ValueError(f"TruthModel: step must be positive and finite, got {step!r}")
         if not (math.isfinite(time_limit) and time_limit > 0.0):
@@ -74,6 +82,14 @@ class TruthModel:
         self._layout = layout
         self._seed = int(seed)
         self._target_cfg, self._chase_cfg = target, chase
+        self.faults = faults if faults is not None else NO_FAULTS
+        f = self.faults
+        self._thruster_faults = f.thruster_faults()
+        self._stuck_off = np.isin(np.arange(1, N_THRUSTERS + 1), f.stuck_off_thrusters)
+        self._stuck_on = np.isin(np.arange(1, N_THRUSTERS + 1), f.stuck_on_thrusters)
+        self._thrust_factor = np.array(f.thrust_factors()) if any(v != 1.0 for v in f.thrust_factors()) else None
+        self._fault_events = sorted({f.start_s, *(f.stuck_on_window() if f.stuck_on_thrusters else ())})
+        self._imu_bias = np.radians(np.asarray(f.imu_rate_bias_deg_s, dtype=float)) if f.imu_faults() else None
         self.reset()
 
     def reset(self) -> None:
@@ -107,7 +123,7 @@ class TruthModel:
         self._torque = (0.0, 0.0, 0.0)
         self._mdot = 0.0
         self._any_on = False
-        self._next_change = math.inf
+        self._next_change = -math.inf if self._thruster_faults else math.inf  # a stuck thruster may act at once
 
     # --- state at the API boundary ------------------------------------------------------------
     @property
@@ -147,7 +163,8 @@ class TruthModel:
             if k:
                 self._advance_to(t0 + k * c.FLASH_DT)
             flashes.append(FlashTruth(index=k, lamp=lamp, chase=self.chase_truth(), target=self.target_truth()))
-        imu = imu_sample(flashes[-1].chase, self._imu_cfg, self._rng_imu)
+        bias = self._imu_bias if self._imu_bias is not None and self.faults.started(flashes[-1].chase.t) else None
+        imu = imu_sample(flashes[-1].chase, self._imu_cfg, self._rng_imu, bias)
         lens = self._lens
         self._advance_to(t0 + c.COMMAND_OFFSET)
         return CycleInput(cycle=self.cycle, t0=t0, flashes=flashes, imu=imu, lens=lens)
@@ -166,6 +183,8 @@ class TruthModel:
         self._lens = command.lens
         eps = self._rng_thrust.standard_normal(N_THRUSTERS) * self._sigma_thrust
         self._gain = np.maximum(1.0 + eps, 0.0)
+        if self._thrust_factor is not None and self.faults.started(self._t):
+            self._gain = self._gain * self._thrust_factor
         self._off_time = np.where(d > 0.0, self._t + d, -np.inf)
         self._next_change = -math.inf  # re-evaluate the thrust at the next sub-step
         self.cycle += 1
@@ -185,10 +204,25 @@ class TruthModel:
     def _update_thrust(self, t: float) -> None:
         """Force, torque and ṁ of the thrusters still on at t, and the next switch-off time."""
         on = self._off_time > t + _EPS_T
-        self._any_on = bool(on.any())
-        self._next_change = float(self._off_time[on].min()) if self._any_on else math.inf
+        if self._thruster_faults:
+            on, self._next_change = self._stuck(on, t)
+            self._any_on = bool(on.any())
+        else:
+            self._any_on = bool(on.any())
+            self._next_change = float(self._off_time[on].min()) if self._any_on else math.inf
         force, torque, self._mdot = ch.thrust_effects(self._layout, np.where(on, self._gain, 0.0))
         self._force, self._torque = tuple(force.tolist()), tuple(torque.tolist())
+
+    def _stuck(self, on: np.ndarray, t: float) -> tuple[np.ndarray, float]:
+        """The thrusters really on at ``t`` (the commanded ones, less the stuck-off, plus the stuck-on while they
+        are stuck) and the next time that can change (a commanded switch-off or a fault's start or end)."""
+        later = [e for e in self._fault_events if e > t + _EPS_T]
+        next_change = min([float(self._off_time[on].min()) if on.any() else math.inf, *later])
+        if self.faults.started(t):
+            on = on & ~self._stuck_off
+            if t + _EPS_T < self.faults.stuck_on_window()[1]:
+                on = on | self._stuck_on
+        return on, next_change
 
     def _advance_to(self, t_end: float) -> None:
         if self.outcome is not None:

@@ -37,7 +37,7 @@ from ..prior import predicted_attitude, predicted_position
 from .camera import Camera, make_camera
 from .centroid import compensate_motion, find_centroid
 from .frames import Frames
-from .interpretation import Interpretation, PosePrior, interpret
+from .interpretation import Interpretation, PosePrior, interpret, interpret_closed_form
 from .interpretation.covariance import pose_covariance
 from .motion import compensate_predicted, image_shifts
 
@@ -67,7 +67,7 @@ class PoseMeasurer:
         if self.geometric and (noise.centroid_long is None or noise.centroid_short is None):
             raise ValueError("vision.reported_noise=geometric needs the modern camera's fitted centroid noise "
                              "(run ./avrd fit-sensor-models --only modern)")
-        if noise.name in ("paper", "paper_angle"):  # eq [31]'s constant: text .016 or listing .0016 (yz_constant)
+        if noise.name in ("paper", "paper_angle", "paper_old"):  # eq [31]'s constant: text .016, listing .0016
             curves = NoiseCurves(v2_const=config.yz_constant)
             noise = dataclasses.replace(noise, long=curves, short=curves)
         self.noise = noise
@@ -153,6 +153,9 @@ class PoseMeasurer:
 
         def solve(uv: np.ndarray) -> Interpretation:
             assert frames.imu is not None
+            if self.config.interpretation == "closed_form":
+                return interpret_closed_form(uv, frames.imu.attitude, self.geometry, cam.focal_m, cam.pixel_m,
+                                             self._prior_at(t_epoch), self.config.ambiguity_margin_deg)
             return interpret(uv, frames.imu.attitude, self.geometry, cam.focal_m, cam.pixel_m,
                              self.config.mprove_passes, self.config.mprove_max_passes, self.config.newton_tol_px,
                              self._prior_at(t_epoch), self.config.ambiguity_margin_deg, prior=prior)

@@ -14,6 +14,7 @@ interprets them. The stage also
 """
 from __future__ import annotations
 
+from avrd_common.faults import FaultsConfig
 from avrd_common.geometry import Geometry
 from avrd_common.types import NavMeasurement, VisionInput, VisionOutput
 
@@ -29,9 +30,10 @@ class VisionStage:
     """Camera, lamp centroids and image interpretation for each cycle (the vision node's core)."""
 
     def __init__(self, config: VisionConfig, geometry: Geometry, seed: int, image_every_cycles: int = 0,
-                 video_modes: VideoErrorModes | None = None) -> None:
+                 video_modes: VideoErrorModes | None = None, faults: FaultsConfig | None = None) -> None:
+        """``faults``: the scenario's faults section, for the camera sensor model (None: none)."""
         self.config = config
-        self.sensor = CameraSensor(config, geometry, seed, video_modes)
+        self.sensor = CameraSensor(config, geometry, seed, video_modes, faults)
         self.measurer = PoseMeasurer(config, geometry)
         self.image_every_cycles = int(image_every_cycles)
 

@@ -11,9 +11,16 @@ With ``sensor_model: paper`` the lamp images are drawn where the 1984 video chai
 the camera's displaced mount, plus the tracker, sync and scale errors of :mod:`.video_errors`, calibrated to
 Table IV-1.
 
-Randomness: ``np.random.SeedSequence(seed).spawn(3)`` gives the pixel-noise stream, the silhouette texture and
-the video-chain errors (independent, so toggling ``clutter`` or the sensor model does not change the pixel
-noise). Deterministic per seed.
+Faults of the aid and the camera (the ``faults`` section, :mod:`avrd_common.faults`, from ``faults.start_s`` on): a
+dead lamp is rendered with no signal and a dim one with its signal scaled (both through the renderer's exposure
+argument, so the auto-iris sees what the camera saw); a lost frame (``frame_drop_probability``, or inside
+``camera_blackout_s``) reaches the flight software as a black frame (0 DN: no video). Every frame is rendered as
+without the fault, so the pixel-noise stream stays aligned and a fault changes only what it breaks. The notes
+say which fault hid a lamp (for the reader of the bag, not the flight software).
+
+Randomness: ``np.random.SeedSequence(seed).spawn(4)`` gives the pixel-noise stream, the silhouette texture, the
+video-chain errors and the frame drops (independent, so toggling ``clutter``, the sensor model or a fault does not
+change the pixel noise). Deterministic per seed.
 """
 from __future__ import annotations
 
@@ -23,6 +30,7 @@ import numpy as np
 
 from avrd_common import quaternion as qt
 from avrd_common.constants import FLASH_SEQUENCE
+from avrd_common.faults import NO_FAULTS, FaultsConfig
 from avrd_common.geometry import Geometry
 from avrd_common.types import CycleInput, FlashTruth
 
@@ -31,7 +39,7 @@ from .camera import Camera, lamps_in_camera, make_camera, project
 from .exposure import AutoExposure
 from .frames import Frames
 from .render import make_texture, render_flash
-from .video_errors import VideoErrorModes, calibrated_modes, cycle_offsets, mount_displacement
+from .video_errors import VideoErrorModes, calibrated_modes, cycle_offsets, mount_displacement, sync_scale_for
 
 
 def _finite(*arrays: object) -> bool:
@@ -65,19 +73,25 @@ class CameraSensor:
     """Render one cycle's four flash frames from the truth (the sensor model of the vision stage)."""
 
     def __init__(self, config: VisionConfig, geometry: Geometry, seed: int,
-                 video_modes: VideoErrorModes | None = None) -> None:
-        """``video_modes``: the paper model's error sizes (default: the committed calibration)."""
+                 video_modes: VideoErrorModes | None = None, faults: FaultsConfig | None = None) -> None:
+        """``video_modes``: the paper model's error sizes (default: the committed calibration); ``faults``: the
+        scenario's faults section (None: none)."""
         self.config = config
+        self.faults = faults if faults is not None else NO_FAULTS
+        self._camera_faults = self.faults.camera_faults()
+        self._lamp_factors = self.faults.lamp_factors()
         self.geometry = geometry
         self._seed = int(seed)
         self._cameras: dict[str, Camera] = {lens: make_camera(config, lens) for lens in ("long", "short")}
+        self._broadcast_pixel_m = make_camera(dataclasses.replace(config, camera="broadcast"), "long").pixel_m
         self.video_modes = (video_modes or calibrated_modes()) if config.sensor_model == "paper" else None
         self.reset()
 
     def reset(self) -> None:
-        noise_ss, texture_ss, video_ss = np.random.SeedSequence(self._seed).spawn(3)
+        noise_ss, texture_ss, video_ss, fault_ss = np.random.SeedSequence(self._seed).spawn(4)
         self._rng = np.random.default_rng(noise_ss)
         self._rng_video = np.random.default_rng(video_ss)
+        self._rng_fault = np.random.default_rng(fault_ss)
         self._texture = make_texture(self._cameras["long"], self.config, np.random.default_rng(texture_ss))
         self.exposure = AutoExposure(enabled=self.config.auto_exposure)
 
@@ -100,11 +114,38 @@ class CameraSensor:
         texture = self._texture if self.config.clutter else None  # both lenses share the sensor
         flashes = self._displaced(cycle)
         offsets = self._video_offsets(flashes, cam)
+        if self._camera_faults:
+            return self._faulty_step(frames, flashes, offsets, cam, texture)
         for k, flash in enumerate(flashes):
             image, info = render_flash(flash, self.config, cam, self.geometry, self._rng, texture,
                                        exposure=self.exposure.gain, offset_px=offsets[k])
             frames.images.append(image)
             notes.append(info.reason)
+        self.exposure.update(frames.images)
+        return frames, notes
+
+    def _faulty_step(self, frames: Frames, flashes: list[FlashTruth], offsets: np.ndarray, cam: Camera,
+                     texture: np.ndarray | None) -> tuple[Frames, list[str]]:
+        """:meth:`step` with the faults of the aid and the camera (see the module docstring)."""
+        f = self.faults
+        drops = self._rng_fault.random(len(flashes)) < f.frame_drop_probability  # 4 draws a cycle, always
+        notes: list[str] = []
+        for k, flash in enumerate(flashes):
+            t = float(flash.chase.t)
+            factor = self._lamp_factors[flash.lamp - 1] if f.started(t) else 1.0
+            image, info = render_flash(flash, self.config, cam, self.geometry, self._rng, texture,
+                                       exposure=self.exposure.gain * factor, offset_px=offsets[k])
+            note = info.reason
+            lost = "camera blackout" if f.blacked_out(t) else ("frame lost" if drops[k] and f.started(t) else "")
+            if lost:
+                image = np.zeros_like(image)
+                note = f"{lost} (fault)"
+            elif not note and factor == 0.0:
+                note = "lamp dead (fault)"
+            elif not note and factor != 1.0:
+                note = f"lamp dimmed ×{factor:g} (fault)"
+            frames.images.append(image)
+            notes.append(note)
         self.exposure.update(frames.images)
         return frames, notes
 
@@ -132,5 +173,5 @@ class CameraSensor:
             lamp_px[k], centre_px[k] = (col[0], row[0]), (col[1], row[1])
         range_m = float(np.linalg.norm(flashes[-1].chase.position))
         offsets = cycle_offsets(self.video_modes, range_m, np.nan_to_num(lamp_px), np.nan_to_num(centre_px),
-                                self._rng_video)
+                                self._rng_video, sync_scale_for(cam.pixel_m, self._broadcast_pixel_m))
         return np.nan_to_num(offsets)

@@ -26,8 +26,9 @@ has, each with a physical cause:
 
 The sizes of the first three are not in the report. They are calibrated so that the whole vision stage
 reproduces Table IV-1 at its five ranges (``./avrd fit-sensor-models``, which writes ``data/paper_sensor.json``
-and its figure) and interpolated linearly in log range between them (held constant beyond the ends). Errors are in
-pixels of the camera in use, so the 128-line camera (3.8× larger pixels) is correspondingly worse.
+and its figure) and interpolated linearly in log range between them (held constant beyond the ends). The tracker and
+scale modes act in the camera in use (its pixels, its pattern), so the 128-line camera (3.8× larger pixels) is
+correspondingly worse; the sync mode keeps its angle on both cameras (:func:`sync_scale_for`).
 
 What the calibration says (docs/results/sensor-models/fit.md): within 10 % of every Table IV-1 entry with a
 tracker noise of 0–1.5 px and a scale instability of 1–4 % out to 50 m, plausible for a 1984 tube and tracker.
@@ -49,10 +50,12 @@ import numpy as np
 CALIBRATION_FILE = pathlib.Path(__file__).resolve().parents[1] / "data" / "paper_sensor.json"
 MIN_RANGE_FACTOR = 0.2
 """The scale mode never makes the implied range less than this fraction of the true one (see ``scale``)."""
-MOUNT_SIGMA_M = (0.07, 0.085, 0.085)
+MOUNT_SIGMA_M = (0.07, 0.093, 0.093)
 """1σ of the camera's displacement per chase axis (x = boresight), m: √0.005 along the boresight (eq [30]'s
-constant) and, across it, a little below Table IV-1's 10–25 m y/z floor (0.096–0.100 m) so that the
-line-of-sight modes keep a share there (eq [31]'s constant, √0.016 = 0.126 m, is above the table's own floor)."""
+constant) and, across it, just below Table IV-1's 10–25 m y/z floor (0.096–0.100 m): a line-of-sight error
+large enough to make that floor would turn the measured attitude by as much (0.57° at 10 m with DOCK's 25 mm lens,
+against the table's 0.362°), so the floor is the camera's displacement, which moves the position only (eq [31]'s
+constant, √0.016 = 0.126 m, is above the table's own floor)."""
 
 
 @dataclass(frozen=True)
@@ -101,16 +104,27 @@ def mount_displacement(rng: np.random.Generator) -> np.ndarray:
 
 
 def cycle_offsets(modes: VideoErrorModes, range_m: float, lamp_px: np.ndarray, centre_px: np.ndarray,
-                  rng: np.random.Generator) -> np.ndarray:
+                  rng: np.random.Generator, sync_scale: float = 1.0) -> np.ndarray:
     """Pixel offsets (n, 2) to add to the n flashes' true lamp images ``lamp_px`` (n, 2: col, row), given the
     image of the aid's centre at each flash ``centre_px`` (n, 2), for one cycle at ``range_m``.
 
     Always draws 2 + 1 + 2n normals (sync, scale, tracker), so the stream stays aligned whatever is visible.
+    ``sync_scale`` turns the calibrated sync (pixels of the broadcast camera) into pixels of the camera in use:
+    the line-of-sight mode is kept as an angle (:func:`sync_scale_for`).
     """
     tracker, sync, scale = modes.at(range_m)
-    common = sync * rng.standard_normal(2)
+    common = sync * sync_scale * rng.standard_normal(2)
     eps = max(scale * rng.standard_normal(), MIN_RANGE_FACTOR - 1.0)
     size_factor = 1.0 / (1.0 + eps)  # the pattern's size × 1/(1 + ε): the range it implies × (1 + ε)
     noise = tracker * rng.standard_normal((len(lamp_px), 2))
     return common + (size_factor - 1.0) * (np.asarray(lamp_px, dtype=float) - np.asarray(centre_px, dtype=float)) \
         + noise
+
+
+def sync_scale_for(pixel_m: float, broadcast_pixel_m: float) -> float:
+    """Pixels of a camera per pixel of the broadcast one, for the sync mode. The calibration is on the broadcast
+    camera; tracker noise is a pixel-level effect and stays in the camera's own pixels (so the 128-line camera is
+    worse), but the line-of-sight mode beyond 50 m stands for errors the report does not explain (0.4°–1.7°), so it
+    is not scaled up with the pixel: the same angle on both cameras."""
+    return float(broadcast_pixel_m) / float(pixel_m)
+

@@ -24,7 +24,7 @@ from .p3p import NEAR_REAL, opencv_p3p, p3p
 from .position import position_for_attitude
 from .projection import COLLINEAR_SIN, facing_cosines, image_check, jacobian, predict, quat_from_dcm
 from .result import Interpretation, PosePrior
-from .solve import ATITUD_FACING_SLACK, FACING_SLACK, SAME_SOLUTION_DEG, interpret
+from .solve import ATITUD_FACING_SLACK, FACING_SLACK, SAME_SOLUTION_DEG, interpret, interpret_closed_form
 
 __all__ = [
     "AMBIGUITY_MARGIN_DEG",
@@ -45,6 +45,7 @@ __all__ = [
     "facing_cosines",
     "image_check",
     "interpret",
+    "interpret_closed_form",
     "jacobian",
     "mprove",
     "opencv_p3p",

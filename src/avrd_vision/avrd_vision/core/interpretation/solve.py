@@ -29,7 +29,7 @@ from .choice import AMBIGUITY_MARGIN_DEG, AMBIGUITY_SEPARATION_DEG, choose
 from .mprove import mprove
 from .p3p import opencv_p3p, p3p
 from .position import position_for_attitude
-from .projection import facing_cosines, image_check
+from .projection import facing_cosines, image_check, predict
 from .result import Interpretation, PosePrior
 
 FACING_SLACK = 0.05
@@ -133,3 +133,45 @@ def interpret(
     if not good:
         return Interpretation(False, failures[0] if failures else "no solution")
     return choose(good, prior_attitude if prior_ok else None, ambiguity_margin_deg, a_c, geometry, prior)
+
+
+def interpret_closed_form(
+    uv: np.ndarray,
+    chase_attitude: np.ndarray,
+    geometry: Geometry,
+    focal_m: float,
+    pixel_m: float,
+    prior_attitude: np.ndarray | None = None,
+    ambiguity_margin_deg: float = AMBIGUITY_MARGIN_DEG,
+) -> Interpretation:
+    """The old (Phase 1/2) system's interpretation: ATITUD's closed-form weak-perspective branches, no P3P and no
+    MPROVE ("did not consider perspective", §V.D; MPROVE is a Phase 3 addition, digest §4.5), the branch chosen
+    with the angular prior (the last valid measurement: the old system had no attitude filter) or, without one,
+    the frontal rule. ``residual_px`` is the branch's own image residual (weak perspective leaves one)."""
+    try:
+        q_c = canonical(chase_attitude)
+    except ValueError:
+        return Interpretation(False, "invalid chase attitude")
+    if not np.all(np.isfinite(q_c)):
+        return Interpretation(False, "invalid chase attitude")
+    uv = np.asarray(uv, dtype=float)
+    weak, reason = atitud(uv, q_c, geometry, focal_m)
+    if not weak:
+        return Interpretation(False, reason or "no solution")
+    a_c = dcm(q_c)
+    cos_lim = np.cos(np.radians(geometry.aid_half_angle_deg))
+    meas = np.concatenate([uv[:, 0], uv[:, 1]])
+    good = []
+    for pos, q in weak:
+        if np.min(facing_cosines(pos, q, a_c, geometry)) < cos_lim - ATITUD_FACING_SLACK:
+            continue
+        pred, r = predict(pos, q, a_c, geometry, focal_m)
+        if np.any(r[:, 0] <= 0.0) or not np.all(np.isfinite(pred)):
+            continue
+        residual = float(np.sqrt(np.mean(((meas - pred) / pixel_m) ** 2)))
+        good.append(Interpretation(True, "", pos, q, residual, 0))
+    if not good:
+        return Interpretation(False, "solution has the aid facing away")
+    prior_ok = prior_attitude is not None and bool(np.all(np.isfinite(prior_attitude)))
+    return choose(good, prior_attitude if prior_ok else None, ambiguity_margin_deg, a_c, geometry, None)
+
