@@ -40,7 +40,11 @@ def test_modern_is_phase3_guidance_with_the_named_improvements():
     assert (m.vision.sensor_model, m.vision.reported_noise, m.vision.motion_model) == ("modern", "geometric",
                                                                                        "predicted")
     assert m.estimation.attitude.q_diag[0] < scenario.from_mapping({}).estimation.attitude.q_diag[0]
-    assert _wiring(profile="modern") == Wiring(oracle=False, attitude_filter=True)
+    assert _wiring(profile="modern") == Wiring(oracle=False, attitude_filter=True, rf=True, accelerometer=True)
+    off = scenario.from_mapping({"sensors": {"rf": {"enabled": False}, "accelerometer": {"enabled": False}}},
+                                profile="modern")
+    assert Wiring.of(off.as_dict()) == Wiring(oracle=False, attitude_filter=True)
+    assert not any(w.rf or w.accelerometer for w in (_wiring(profile="phase3"), _wiring(profile="phase2")))
     back = scenario.from_mapping({"vision": {"motion_model": "centre_lamp"}}, profile="modern")
     assert back.vision.motion_model == "centre_lamp" and back.vision.sensor_model == "modern"
     with pytest.raises(ValueError):

@@ -194,3 +194,14 @@ def test_a_graph_run_with_faults_is_the_pure_run_and_its_bag_shows_them(tmp_path
     recorded = json.loads((tmp_path / "bag" / "scenario.json").read_text())
     assert recorded["scenario"]["faults"]["stuck_off_thrusters"] == [6]
     assert pure.faults == active_faults(sc.faults)
+
+
+def test_the_human_run_summary_lists_the_injected_faults(capsys):
+    from avrd_bringup.cli.run import print_summary
+    from avrd_bringup.results import RunResult
+    from avrd_common.outcomes import Outcome
+
+    print_summary(RunResult(state="finished", outcome=Outcome.TARGET_LOST, faults=["dead_lamps=[2]", "start_s=30"]))
+    assert "injected faults    dead_lamps=[2]  start_s=30" in capsys.readouterr().out
+    print_summary(RunResult(state="finished", outcome=Outcome.DOCKED, faults=[]))
+    assert "injected faults" not in capsys.readouterr().out

@@ -39,3 +39,27 @@ def test_bench_json_is_strict_json():
     text = json.dumps(_strict(_measurement()))
     assert "NaN" not in text and json.loads(text)["multi"]["loop_wall_s"] is None
     assert not any(isinstance(v, float) and math.isnan(v) for v in json.loads(text)["single"].values())
+
+
+def test_every_target_is_judged_and_each_missed_one_says_what_bounds_it():
+    from avrd_bringup.bench import TARGETS, headline, judge
+
+    m = _measurement()
+    m.update(cycles=100, sim_time_s=240.0, vision_parts_ms_per_cycle={"camera": 1.0, "centroids": 0.5,
+                                                                       "interpretation": 1.5, "total": 3.0},
+             campaign_nominal={"runs_per_minute": 70.0, "workers": 2, "mean_run_wall_s": 1.6, "engine": "graph"})
+    m["single"].update(loop_per_cycle_ms=20.0, busy_per_cycle_ms_by_node={"sim_node": 3.0, "vision_node": 5.0})
+    h = headline(m)
+    m["pure"]["per_cycle_ms"]["vision"] = 3.0  # the pure run's own vision time (the parts come from another run)
+    h = headline(m)
+    assert h["vision_pure_ms_per_cycle"] == 3.0 and h["campaign_nominal_runs_per_min"] == 70.0
+    targets, bounds = judge(h, m)
+    assert set(targets) == set(TARGETS)
+    assert targets["campaign_nominal_runs_per_min"]["met"] and "campaign_nominal_runs_per_min" not in bounds
+    missed = {k for k, t in targets.items() if not t["met"]}
+    assert missed == {"single_rtf_full", "single_over_pure", "multi_rtf_full", "vision_ms_per_cycle"}
+    assert set(bounds) == missed and all(isinstance(v, str) and v for v in bounds.values())
+    assert "interpretation 1.50" in bounds["vision_ms_per_cycle"]
+    # loop 20 ms/cycle, pure 1 s / 100 cycles = 10 ms, callbacks 8 ms: 12 ms/cycle outside the callbacks
+    assert "12.00 ms/cycle outside them" in bounds["single_over_pure"]
+    assert targets["multi_rtf_full"]["measured"] == 30.0

@@ -100,6 +100,16 @@ def test_replayed_filters_are_bit_identical_and_the_new_bag_is_the_recorded_one(
     assert doc["replay"]["nodes"] == [tp.POSITION, tp.ATTITUDE] and doc["replay"]["of"] == str(oracle_bag)
 
 
+def test_a_bag_with_the_rf_aid_and_accelerometers_replays_the_position_filter_bit_for_bit(tmp_path):
+    """The position filter gates on the RF and accelerometer samples when they run (issue 13): replay feeds them."""
+    bag = _record(tmp_path / "aux", "sensors.rf.enabled=true", "sensors.accelerometer.enabled=true",
+                  "estimation.position.rf_fusion=always", "run.time_limit_s=40")
+    result = _replay(bag, tmp_path / "out", nodes="position_filter")
+    assert not result.failed, result.error
+    e = result.topics[tp.POSITION_ESTIMATE]
+    assert e["bit_identical"] and e["identical"] == e["recorded"] == result.cycles > 20, e
+
+
 @pytest.mark.slow
 def test_every_replayable_node_at_once_is_bit_identical(paper_bag, tmp_path):
     """Vision, both filters and the paper guidance, their outputs feeding each other live, the truth from the bag."""

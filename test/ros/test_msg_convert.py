@@ -94,3 +94,49 @@ def test_cycle_truth_and_command_round_trip():
     cmd = ThrusterCommand(3, 4.5, np.linspace(0, 1.2, 14), "short", "approach", "")
     c2 = mc.command_from_msg(mc.command_to_msg(cmd))
     assert np.array_equal(c2.durations, cmd.durations) and c2.lens == "short" and c2.mode == "approach"
+
+
+def test_fast_construction_builds_the_constructors_messages():
+    """``msg_convert._new`` (every field set once, no throw-away defaults) gives the message the generated
+    constructor gives: equal, and serialised to the same bytes; a call that leaves a field out is the constructor's."""
+    from rclpy.serialization import serialize_message
+
+    from avrd_bringup import pipeline, scenario
+    from avrd_bringup.assembly import build_stages
+    from avrd_common.types import SimInput
+    from avrd_ros import msg_convert as mc
+
+    sc = scenario.load("short_oracle")
+    r = pipeline.run_pure(sc, record=True)
+    ci = build_stages(sc).sim.step(SimInput()).cycle
+    built = [mc.cycle_to_msg(ci, 0.25)]
+    for h in r.history[:: max(len(r.history) // 5, 1)]:
+        built += [mc.measurement_to_msg(h.measurement), mc.position_to_msg(h.position),
+                  mc.command_to_msg(h.command), mc.guidance_status_to_msg(h.status),
+                  mc.centroids_to_msg(h.measurement, [h.truth.chase.t] * 2),  # two flash times: pads with defaults
+                  mc.chase_to_msg(h.truth.chase, h.cycle, 1.5), mc.target_to_msg(h.truth.target, h.cycle)]
+        if h.attitude is not None:
+            built.append(mc.attitude_to_msg(h.attitude))
+    assert built
+    original = mc._new
+
+    def constructor(cls, **fields):
+        return cls(**fields)
+
+    mc._new = constructor
+    try:
+        reference = [mc.cycle_to_msg(ci, 0.25)]
+        for h in r.history[:: max(len(r.history) // 5, 1)]:
+            reference += [mc.measurement_to_msg(h.measurement), mc.position_to_msg(h.position),
+                          mc.command_to_msg(h.command), mc.guidance_status_to_msg(h.status),
+                          mc.centroids_to_msg(h.measurement, [h.truth.chase.t] * 2),
+                          mc.chase_to_msg(h.truth.chase, h.cycle, 1.5), mc.target_to_msg(h.truth.target, h.cycle)]
+            if h.attitude is not None:
+                reference.append(mc.attitude_to_msg(h.attitude))
+    finally:
+        mc._new = original
+    assert len(built) == len(reference)
+    for a, b in zip(built, reference, strict=True):
+        assert type(a) is type(b)
+        assert serialize_message(a) == serialize_message(b), type(a).__name__
+    assert mc._new(type(built[0])).cycle == 0, "fields left out: the constructor's defaults"

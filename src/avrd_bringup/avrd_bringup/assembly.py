@@ -51,7 +51,7 @@ def build_stages(scenario: Scenario) -> Stages:
     wiring = Wiring.of(sc.as_dict())
     return Stages(
         wiring=wiring,
-        sim=make_sim(sc.target, sc.chase, sc.imu, sc.run, sc.seed, faults=sc.faults),
+        sim=make_sim(sc.target, sc.chase, sc.imu, sc.run, sc.seed, faults=sc.faults, sensors=sc.sensors),
         vision=make_vision(sc.vision, sc.run, sc.seed, faults=sc.faults),
         position_filter=make_position_filter(sc.estimation),
         attitude_filter=make_attitude_filter(sc.estimation.attitude) if wiring.attitude_filter else None,

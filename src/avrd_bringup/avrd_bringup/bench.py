@@ -4,7 +4,13 @@ Prints, for one scenario (nominal by default): the real-time factor (sim s per w
 (no ROS), of the graph in one process and in one process per node — for the whole run and for the
 lockstep loop alone (start-up and shutdown excluded) — the wall time per cycle by stage, and the graph's
 overhead as a ratio to the pure cores. Ratios come from one run each, in the same process, so they compare
-like with like. Targets (issue 2): ≥ 100× single, ≥ 60× multi, graph ≤ 2× the pure-core time.
+like with like. Also: the pure vision stage's time per cycle split into camera (rendering), centroids and
+interpretation, and campaign throughput (a tiny ``short_oracle`` graph campaign, and a nominal one).
+
+Targets (issue 14 §4, :data:`TARGETS`): graph single ≥ 150× real time for the whole run and ≤ 1.3× the pure cores,
+one process per node ≥ 60× for the whole run, the pure vision stage ≤ 2 ms per cycle, a nominal campaign ≥ 60
+runs/min. Each is judged on the figures of this very run (``targets``); for each one missed, ``bounded_by`` says,
+from the same figures, what bounds it (printed as ``bounded by:`` lines).
 
 ``--json`` prints the whole measurement with, first, the headline figures flat (:data:`HEADLINE`) so a script or a
 CI check reads them without knowing the nested layout: ``startup_multi_s`` is the multi run's wall time minus its
@@ -18,8 +24,20 @@ from typing import Any
 
 HEADLINE = ("rtf_pure", "rtf_single_full", "rtf_multi_full", "rtf_single_loop", "rtf_multi_loop",
             "graph_over_pure_single", "graph_over_pure_multi", "startup_single_s", "startup_multi_s",
-            "campaign_runs_per_min")
-"""The flat fields of ``./avrd bench --json`` (RTF = sim s per wall s; graph ÷ pure by loop time)."""
+            "campaign_runs_per_min", "vision_pure_ms_per_cycle", "campaign_nominal_runs_per_min")
+"""The flat fields of ``./avrd bench --json`` (RTF = sim s per wall s; graph ÷ pure by loop time).
+``campaign_runs_per_min``: the ``short_oracle`` graph campaign; ``campaign_nominal_runs_per_min``: the nominal one
+(the campaign's default scenario and engine)."""
+
+TARGETS: dict[str, tuple[str, str, float]] = {
+    # name: (headline figure, ">=" or "<=", bound)
+    "single_rtf_full": ("rtf_single_full", ">=", 150.0),
+    "single_over_pure": ("graph_over_pure_single", "<=", 1.3),
+    "multi_rtf_full": ("rtf_multi_full", ">=", 60.0),
+    "vision_ms_per_cycle": ("vision_pure_ms_per_cycle", "<=", 2.0),
+    "campaign_nominal_runs_per_min": ("campaign_nominal_runs_per_min", ">=", 60.0),
+}
+"""Issue 14 §4's targets on 2 cores."""
 
 
 def measure(scenario, repeats: int = 3) -> dict[str, Any]:
@@ -27,10 +45,12 @@ def measure(scenario, repeats: int = 3) -> dict[str, Any]:
 
     pipeline.run_pure(scenario)  # warm-up: imports, caches (the same code then runs in the graph)
     pure = pipeline.run_pure(scenario)
+    vision_parts = vision_breakdown(scenario)
     out: dict[str, Any] = {
         "scenario": scenario.name, "seed": scenario.seed, "outcome": pure.outcome.value, "sim_time_s": pure.sim_time_s,
         "cycles": pure.cycles, "pure": {"wall_s": pure.wall_time_s, "rtf": pure.realtime_factor,
                                         "per_cycle_ms": dict(pure.busy_per_cycle_ms_by_stage)},
+        "vision_parts_ms_per_cycle": vision_parts,
     }
     with tempfile.TemporaryDirectory() as tmp:
         for mode in ("single", "multi"):
@@ -51,10 +71,141 @@ def measure(scenario, repeats: int = 3) -> dict[str, Any]:
             }
             if r.busy_per_cycle_ms_by_stage:
                 out[mode]["busy_per_cycle_ms_by_node"] = r.busy_per_cycle_ms_by_stage
+    out["node_imports"] = node_import_times()
     from .campaign import throughput
 
     out["campaign"] = throughput(runs=4, workers=2)
-    return {**headline(out), **out}
+    out["campaign_nominal"] = throughput(runs=4, workers=2, scenario="nominal")
+    out["campaign_nominal_pure"] = throughput(runs=4, workers=2, scenario="nominal", engine="pure")
+    head = headline(out)
+    targets, bounds = judge(head, out)
+    return {**head, "targets": targets, "bounded_by": bounds, **out}
+
+
+def node_import_times() -> dict[str, Any]:
+    """What the multi run's start-up spends before any ROS work: wall time for fresh Python processes, started
+    together as the runner starts the nodes, to do nothing (``bare_s``) and to import their node module (``all_s``),
+    and each node module alone (s)."""
+    import subprocess
+    import sys
+    import time
+
+    from .runner import NODE_MODULES
+
+    def together(codes: list[str]) -> float:
+        t0 = time.perf_counter()
+        procs = [subprocess.Popen([sys.executable, "-c", c]) for c in codes]
+        for p in procs:
+            p.wait()
+        return time.perf_counter() - t0
+
+    modules = {name: module for name, (module, _cls) in NODE_MODULES.items()}
+    out: dict[str, Any] = {"bare_s": together(["pass"] * len(modules)),
+                           "all_s": together([f"import {m}" for m in modules.values()])}
+    out["each_s"] = {name: together([f"import {m}"]) for name, m in modules.items()}
+    return out
+
+
+def vision_breakdown(scenario) -> dict[str, float]:
+    """The pure vision stage's wall time per cycle (ms) split into ``camera`` (rendering the four frames),
+    ``centroids``, ``interpretation`` (every solve of the cycle) and ``other`` (priors, covariances, the stage):
+    one more pure run with timers around those calls (restored afterwards; the run itself is unchanged)."""
+    import time
+
+    from avrd_vision.core import measure as fsw
+    from avrd_vision.core import sensor
+
+    from . import pipeline
+
+    spent = {"camera": 0.0, "centroids": 0.0, "interpretation": 0.0}
+
+    def timed(fn, key):
+        def wrapper(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                spent[key] += time.perf_counter() - t0
+        return wrapper
+
+    saved = (sensor.CameraSensor.step, fsw.find_centroid, fsw.interpret, fsw.interpret_closed_form)
+    sensor.CameraSensor.step = timed(saved[0], "camera")  # type: ignore[method-assign]
+    fsw.find_centroid = timed(saved[1], "centroids")
+    fsw.interpret, fsw.interpret_closed_form = timed(saved[2], "interpretation"), timed(saved[3], "interpretation")
+    try:
+        r = pipeline.run_pure(scenario)
+    finally:
+        sensor.CameraSensor.step, fsw.find_centroid, fsw.interpret, fsw.interpret_closed_form = saved
+    n = max(r.cycles or 1, 1)
+    parts = {k: 1e3 * v / n for k, v in spent.items()}
+    total = r.busy_per_cycle_ms_by_stage.get("vision", float("nan"))
+    parts["other"] = total - sum(parts.values())
+    parts["total"] = total
+    return parts
+
+
+def judge(h: dict[str, Any], m: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
+    """Each target of :data:`TARGETS` against this run's figures, and for each one missed what bounds it."""
+    targets: dict[str, Any] = {}
+    bounds: dict[str, str] = {}
+    for name, (key, op, bound) in TARGETS.items():
+        v = h.get(key)
+        met = v is not None and (v >= bound if op == ">=" else v <= bound)
+        targets[name] = {"figure": key, "target": f"{op} {bound:g}", "measured": v, "met": met}
+        if not met:
+            bounds[name] = _bound_text(name, h, m)
+    return targets, bounds
+
+
+def _f(v: Any, fmt: str = ".2f") -> str:
+    return format(v, fmt) if isinstance(v, (int, float)) and math.isfinite(v) else "n/a"
+
+
+def _bound_text(name: str, h: dict[str, Any], m: dict[str, Any]) -> str:
+    """What bounds a missed target, in the figures of this measurement."""
+    cycles = max(int(m.get("cycles") or 1), 1)
+    pure = m.get("pure", {})
+    pure_ms = 1e3 * float(pure.get("wall_s", float("nan"))) / cycles
+    stages = ", ".join(f"{k} {_f(v)}" for k, v in (pure.get("per_cycle_ms") or {}).items())
+    single, multi = m.get("single", {}), m.get("multi", {})
+    if name == "single_rtf_full":
+        loop_ms = single.get("loop_per_cycle_ms", float("nan"))
+        return (f"the pure cores alone run at {_f(h.get('rtf_pure'), '.0f')}x ({_f(pure_ms)} ms/cycle: {stages}); "
+                f"the graph adds {_f(loop_ms - pure_ms)} ms/cycle in the loop and {_f(h.get('startup_single_s'))} s "
+                f"of start-up and shutdown (150x over {_f(m.get('sim_time_s'), '.0f')} s sim allows "
+                f"{_f(float(m.get('sim_time_s') or 0) / 150.0)} s of wall time in all)")
+    if name == "single_over_pure":
+        loop_ms = single.get("loop_per_cycle_ms", float("nan"))
+        busy = single.get("busy_per_cycle_ms_by_node") or {}
+        in_nodes = sum(busy.values()) if busy else float("nan")
+        return (f"the graph's loop takes {_f(loop_ms)} ms/cycle against {_f(pure_ms)} ms for the pure cores: "
+                f"{_f(in_nodes - pure_ms)} ms/cycle more inside the node callbacks (message conversion, cycle gating, "
+                f"publishing) and {_f(loop_ms - in_nodes)} ms/cycle outside them (the rclpy executor, DDS "
+                f"serialisation and delivery, the runner and the recorder)")
+    if name == "multi_rtf_full":
+        imports = m.get("node_imports") or {}
+        return (f"start-up and shutdown take {_f(h.get('startup_multi_s'))} s of the {_f(multi.get('wall_s'))} s run "
+                f"(a Python process per node, each importing rclpy, numpy, scipy and OpenCV, then DDS discovery, "
+                f"on 2 cores: starting the node processes together and importing their modules alone takes "
+                f"{_f(imports.get('all_s'))} s, {_f(imports.get('bare_s'))} s of it bare interpreter start-up); "
+                f"the lockstep loop alone runs at {_f(h.get('rtf_multi_loop'), '.0f')}x, with every hop crossing a "
+                f"process boundary")
+    if name == "vision_ms_per_cycle":
+        parts = m.get("vision_parts_ms_per_cycle") or {}
+        return ("the pure vision stage per cycle (ms): " + ", ".join(f"{k} {_f(v)}" for k, v in parts.items())
+                + " (four 640x480 frames rendered and centroided; P3P starts, MPROVE on each, and a second solve "
+                  "with predicted motion compensation)")
+    if name == "campaign_nominal_runs_per_min":
+        c = m.get("campaign_nominal") or {}
+        workers = int(c.get("workers") or 2)
+        mean = c.get("mean_run_wall_s")
+        ceiling = 60.0 * workers / mean if isinstance(mean, (int, float)) and mean > 0 else float("nan")
+        p = m.get("campaign_nominal_pure") or {}
+        return (f"a nominal {c.get('engine', 'graph')} run takes {_f(mean)} s of wall time in a worker ({workers} "
+                f"workers on 2 cores): at most {_f(ceiling, '.1f')} runs/min with no campaign overhead at all; "
+                f"with the pure engine {_f(p.get('runs_per_minute'), '.1f')} runs/min "
+                f"({_f(p.get('mean_run_wall_s'))} s a run): the cores' own time per run bounds it")
+    return "not measured"
 
 
 def headline(m: dict[str, Any]) -> dict[str, Any]:
@@ -76,6 +227,8 @@ def headline(m: dict[str, Any]) -> dict[str, Any]:
         "graph_over_pure_multi": num(multi["graph_over_pure"]),
         "startup_single_s": outside_loop(single), "startup_multi_s": outside_loop(multi),
         "campaign_runs_per_min": num((m.get("campaign") or {}).get("runs_per_minute")),
+        "vision_pure_ms_per_cycle": num((m["pure"].get("per_cycle_ms") or {}).get("vision")),
+        "campaign_nominal_runs_per_min": num((m.get("campaign_nominal") or {}).get("runs_per_minute")),
     }
 
 
@@ -100,9 +253,23 @@ def print_table(m: dict[str, Any]) -> None:
               + ", ".join(f"{k} {v:.2f}" for k, v in busy.items()))
     print(f"outside the lockstep loop (start-up, discovery, shutdown): single {m['startup_single_s']} s, "
           f"multi {m['startup_multi_s']} s of {m['multi']['wall_s']:.2f} s")
-    print("targets: RTF ≥ 100 single, ≥ 60 multi; graph ≤ 2.0 × pure")
-    c = m.get("campaign")
-    if c:
-        print("campaign throughput (graph engine, short_oracle runs, 2 workers): "
-              + ", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}" for k, v in c.items()
-                          if not isinstance(v, (dict, list))))
+    imports = m.get("node_imports")
+    if imports:
+        print(f"node processes started together: bare interpreters {_f(imports['bare_s'])} s, importing their "
+              f"modules {_f(imports['all_s'])} s; each alone (s): "
+              + ", ".join(f"{k} {_f(v)}" for k, v in imports["each_s"].items()))
+    parts = m.get("vision_parts_ms_per_cycle")
+    if parts:
+        print("pure vision stage per cycle (ms): " + ", ".join(f"{k} {_f(v)}" for k, v in parts.items()))
+    for key, label in (("campaign", "short_oracle runs"), ("campaign_nominal", "nominal runs"),
+                       ("campaign_nominal_pure", "nominal runs")):
+        c = m.get(key)
+        if c:
+            print(f"campaign throughput ({c.get('engine')} engine, {label}, 2 workers): "
+                  + ", ".join(f"{k} {v:.2f}" if isinstance(v, float) else f"{k} {v}" for k, v in c.items()
+                              if not isinstance(v, (dict, list))))
+    for name, t in (m.get("targets") or {}).items():
+        print(f"target {name}: {t['figure']} {t['target']}, measured {_f(t['measured'])}: "
+              f"{'met' if t['met'] else 'NOT MET'}")
+        if name in (m.get("bounded_by") or {}):
+            print(f"  bounded by: {m['bounded_by'][name]}")

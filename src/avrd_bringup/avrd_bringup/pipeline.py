@@ -16,6 +16,7 @@ import time
 from collections import defaultdict
 
 from avrd_common.faults import active_faults
+from avrd_common.sensor_types import through_wire as wire_sensor
 from avrd_common.types import FilterInput, GuidanceInput, SimInput, VisionInput
 from avrd_common.wire import through_wire as wire
 
@@ -42,7 +43,9 @@ def run_pure(scenario: Scenario, record: bool = False) -> RunResult:
         meas = wire(vision.step(VisionInput(ci, att, history[-1].position if history else None)).measurement)
         t1 = time.perf_counter()
         cmd_prev = history[-1].command if history else None
-        pos = wire(pos_f.step(FilterInput(meas, cmd_prev)))
+        rf = wire_sensor(sim.rf) if sim.rf is not None else None  # the auxiliary sensors (issue 13): their topics
+        accel = wire_sensor(sim.accel) if sim.accel is not None else None
+        pos = wire(pos_f.step(FilterInput(meas, cmd_prev), rf, accel))
         t2 = time.perf_counter()
         att = wire(att_f.step(FilterInput(meas, cmd_prev))) if att_f is not None else None
         t3 = time.perf_counter()

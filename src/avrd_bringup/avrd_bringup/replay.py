@@ -67,7 +67,7 @@ recorder before it publishes the next message (the markers keep log time 0, as i
 _GATE_TOPIC = {  # a node's gate input name → (topic, shift): the message of cycle c feeds cycle c + shift
     "truth": (tp.CYCLE_TRUTH, 0), "meas": (tp.MEASUREMENT, 0), "pos": (tp.POSITION_ESTIMATE, 0),
     "att": (tp.ATTITUDE_ESTIMATE, 0), "prior": (tp.ATTITUDE_ESTIMATE, 1), "pos_prior": (tp.POSITION_ESTIMATE, 1),
-    "cmd": (tp.THRUSTER_COMMAND, 1),
+    "cmd": (tp.THRUSTER_COMMAND, 1), "rf": (tp.RF, 0), "accel": (tp.ACCELEROMETER, 0),
 }
 
 READS = {
@@ -77,13 +77,15 @@ READS = {
     tp.GUIDANCE: ("guidance", "guidance_mode", "profile"),
 }
 """The assembled scenario keys each node builds its stage from (to tell a ``--set`` that reaches none of them)."""
-WIRING_KEYS = ("guidance_mode", "estimation.attitude.enabled")
+WIRING_KEYS = ("guidance_mode", "estimation.attitude.enabled", "sensors.rf.enabled", "sensors.accelerometer.enabled")
 
 
 def node_inputs(node: str, wiring: Wiring) -> dict[str, int]:
     """The topics ``node`` gates a cycle on, with their shift — the same inputs as the node's own CycleGate
-    (avrd_common.wiring for vision and guidance; the filters wait for measurement k and command k−1)."""
-    gates = {tp.POSITION: {"meas", "cmd"}, tp.ATTITUDE: {"meas", "cmd"}, tp.VISION: wiring.vision_inputs(),
+    (avrd_common.wiring for vision, the position filter and guidance; the attitude filter waits for measurement k and
+    command k−1; the position filter also for the RF and accelerometer samples of cycle k when they run)."""
+    gates = {tp.POSITION: wiring.position_filter_inputs(), tp.ATTITUDE: {"meas", "cmd"},
+             tp.VISION: wiring.vision_inputs(),
              tp.GUIDANCE: wiring.guidance_inputs()}[node]
     unknown = sorted(gates - _GATE_TOPIC.keys())
     if unknown:  # the wiring grew an input this module does not know: say so rather than replay something else

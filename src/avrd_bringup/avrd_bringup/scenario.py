@@ -35,7 +35,7 @@ from avrd_common.schema import ConfigError, build, one_line, set_dotted, short_r
 from avrd_common.vehicle import VehicleModel
 from avrd_estimation.config import EstimationConfig, Vec6
 from avrd_guidance.config import GuidanceConfig
-from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig
+from avrd_sim.config import ChaseConfig, ImuConfig, SensorsConfig, TargetConfig
 from avrd_vision.config import VisionConfig
 
 __all__ = ["ConfigError", "RunConfig", "Scenario", "assemble", "available", "from_mapping", "load", "parse_set",
@@ -166,6 +166,7 @@ class Scenario:
     guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
     run: RunConfig = field(default_factory=RunConfig)
     faults: FaultsConfig = field(default_factory=FaultsConfig)
+    sensors: SensorsConfig = field(default_factory=SensorsConfig)
 
     def validate(self, path: str) -> None:
         if not NAME_RE.fullmatch(self.name):

@@ -21,7 +21,9 @@ back one by one (the side-by-side tables say what each buys):
   (quaternion²) and Q_L = 1e-6 (N·m·s)² (a numerical floor: L is exactly constant); the position filter's
   linear differential gravity and per-firing thrust model are the truth's own, and what is left
   (quadratic gravity terms ~1e-10 m/s² at 300 m, the mass bookkeeping) is far below Q_r = 1e-8 m² and
-  Q_v = 1e-9 (m/s)² per cycle.
+  Q_v = 1e-9 (m/s)² per cycle;
+* ``sensors.rf.enabled``, ``sensors.accelerometer.enabled`` — the report's §III.B auxiliary RF range/direction
+  aid and precision accelerometers (issue 13 §2, §3; avrd_sim.core.aux_sensors), fused by the position filter.
 """
 from __future__ import annotations
 
@@ -51,6 +53,7 @@ PROFILE_DEFAULTS: dict[str, dict[str, Any]] = {
             "position": {"q_position_m2": 1e-8, "q_velocity_m2s2": 1e-9},
         },
         "guidance": {"allocation": "modern"},
+        "sensors": {"rf": {"enabled": True}, "accelerometer": {"enabled": True}},
     },
 }
 PROFILES: tuple[str, ...] = tuple(PROFILE_DEFAULTS)

@@ -30,6 +30,8 @@ ATTITUDE_ESTIMATE = "/avrd/estimation/attitude"
 THRUSTER_COMMAND = "/avrd/guidance/command"
 GUIDANCE_STATUS = "/avrd/guidance/status"
 RUN_STATUS = "/avrd/run/status"
+RF = "/avrd/sensors/rf"
+ACCELEROMETER = "/avrd/sensors/accelerometer"
 TF_TARGET = "/avrd/tf/target"
 TF_CHASE = "/avrd/tf/chase"
 TF_CAMERA = "/avrd/tf/camera"
@@ -64,6 +66,11 @@ GRAPH: tuple[Topic, ...] = (
         (POSITION, ATTITUDE, GUIDANCE, SIM, RECORDER),
         "each cycle (valid or not), stamped at the 4th flash",
     ),
+    Topic(RF, "avrd_msgs/msg/RangeDirection", SIM, (POSITION, RECORDER),
+          "each cycle (when `sensors.rf.enabled`), stamped at the 4th flash: RF range and direction"),
+    Topic(ACCELEROMETER, "avrd_msgs/msg/VelocityIncrement", SIM, (POSITION, RECORDER),
+          "each cycle (when `sensors.accelerometer.enabled`), stamped at the 4th flash: thrust Δv, Δp since the "
+          "previous one"),
     Topic(
         CAMERA_IMAGE,
         "sensor_msgs/msg/CompressedImage",

@@ -184,6 +184,9 @@ class GuidanceStatus:
     mass_kg: float = float("nan")  # guidance's own mass bookkeeping
     fuel_translation_kg: float = 0.0  # this cycle's commanded fuel for translation (what the force alone uses)
     fuel_attitude_kg: float = 0.0  # this cycle's commanded fuel for attitude (the rest)
+    # thrusters guidance's fault detection has declared failed (1-based, in declaration order; avrd_guidance
+    # core/thruster_fdi.py) and no longer commands; empty when none is, or fault detection is off
+    failed_thrusters: tuple[int, ...] = ()
 
 
 @dataclass

@@ -1,7 +1,9 @@
 """Which stages run and what each one waits for: the graph's wiring, decided once from the scenario.
 
-Two scenario settings shape the graph: ``guidance_mode`` (``oracle`` guidance reads the truth instead of the
-estimates) and ``estimation.attitude.enabled`` (the Phase 2 system had no target-attitude filter). The
+Scenario settings shape the graph: ``guidance_mode`` (``oracle`` guidance reads the truth instead of the
+estimates), ``estimation.attitude.enabled`` (the Phase 2 system had no target-attitude filter) and the auxiliary
+sensors ``sensors.rf.enabled`` and ``sensors.accelerometer.enabled`` (issue 13: the sim publishes each on its own
+topic, the position filter gates on it). The
 runner (which nodes to start, which endpoints to wait for), every node (which inputs gate its cycle) and
 the pure pipeline read this one object instead of testing the profile each on its own.
 """
@@ -18,12 +20,22 @@ from . import topics as tp
 class Wiring:
     oracle: bool = False
     attitude_filter: bool = True
+    rf: bool = False
+    accelerometer: bool = False
 
     @classmethod
     def of(cls, scenario: Mapping[str, Any]) -> Wiring:
-        """From a validated scenario mapping (``Scenario.as_dict()``)."""
+        """From a validated scenario mapping (``Scenario.as_dict()``; one without ``sensors``, an older bag's, has
+        both sensors off)."""
+        sensors = scenario.get("sensors") or {}
         return cls(oracle=scenario["guidance_mode"] == "oracle",
-                   attitude_filter=bool(scenario["estimation"]["attitude"]["enabled"]))
+                   attitude_filter=bool(scenario["estimation"]["attitude"]["enabled"]),
+                   rf=bool((sensors.get("rf") or {}).get("enabled", False)),
+                   accelerometer=bool((sensors.get("accelerometer") or {}).get("enabled", False)))
+
+    def position_filter_inputs(self) -> set[str]:
+        """Measurement k, command k−1, and the auxiliary sensors' cycle-k samples when they run."""
+        return {"meas", "cmd"} | ({"rf"} if self.rf else set()) | ({"accel"} if self.accelerometer else set())
 
     def nodes(self) -> list[str]:
         """The nodes of the graph, in start order (the sim first: it owns /clock)."""
@@ -54,4 +66,8 @@ class Wiring:
         }
         if self.attitude_filter:
             graph[tp.ATTITUDE_ESTIMATE] = (1, 3 + g)  # sim, recorder, vision (pose prior) (+ guidance)
+        if self.rf:
+            graph[tp.RF] = (1, 2)  # position filter, recorder
+        if self.accelerometer:
+            graph[tp.ACCELEROMETER] = (1, 2)  # position filter, recorder
         return graph

@@ -79,6 +79,17 @@ class PositionFilterConfig:
                          "torque) and adds the attitude's uncertainty across the thrust; false: one IMU attitude for "
                          "the whole interval"},
     )
+    rf_fusion: Literal["no_video", "always"] = field(
+        default="no_video",
+        metadata={"doc": "when the RF range/direction aid (sensors.rf) is fused: no_video — in the cycles whose video "
+                         "measurement was not used (invalid, gated or refused: the report's 'when the docking aid is "
+                         "out of view') | always — after every video update too"},
+    )
+    accelerometer_detect_sigma: float = field(
+        default=5.0, metadata={"min": 0.0, "doc": "an interval with no commanded firing still propagates with the "
+                                                  "accelerometer increments when their Δv is this many σ from 0 "
+                                                  "(a firing nobody commanded: a stuck thruster)"},
+    )
     imu_attitude_sigma_deg: float = field(
         default=0.01, metadata={"min": 0.0, "doc": "IMU attitude noise the filter assumes, 1σ per axis, deg"}
     )

@@ -89,6 +89,13 @@ class GuidanceConfig:
                          "impulses rounded to whole quanta; core/select.py). The profiles fly modern: with our CONLAW "
                          "(the report's is not in the seed) whole-interval firing loses the aid too often (README)"},
     )
+    fault_detection: bool = field(
+        default=True,
+        metadata={"doc": "modern allocation: detect and isolate a failed (stuck-off) torque thruster from the IMU "
+                         "rates (core/thruster_fdi.py) and allocate around it (a project addition; changes nothing "
+                         "until a thruster is declared failed) | false: keep commanding it. table2 (SELECT) has no "
+                         "fault detection"},
+    )
     min_pulse_s: float = _f(0.01, "shortest thruster pulse, s", 0.0, 0.5)
     max_pulse_s: float = _f(c.CYCLE_DT, "longest pulse (≤ the decision cycle), s", 0.0, c.CYCLE_DT)
     lens_switch_range_m: float = _f(c.LENS_SWITCH_RANGE, "long lens beyond this estimated range, short inside, m", 0.0)

@@ -3,11 +3,17 @@
 This is the ROS shell's only knowledge of message layouts: nodes call ``to_msg``/``from_msg`` helpers and
 hand the plain dataclasses to their pure cores. Imports avrd_msgs, so only ROS code imports this module.
 What a round trip does to the data (times in whole nanoseconds) is :func:`avrd_common.wire.through_wire`.
+
+Messages are built with :func:`_new`: the generated constructors first build a default value of every nested field
+(a ``CycleTruth`` builds ~35 throw-away Headers, Vectors and Quaternions, and imports inside ``__init__``) before
+the given value replaces it; ``_new`` sets every field once through the same property setters, so the message is
+the same (equal, and serialised to the same bytes: tested) at a fraction of the cost.
 """
 
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -19,12 +25,29 @@ from avrd_common.wire import stamp_ns, stamp_seconds
 from avrd_msgs import msg as am
 
 PRIMARY_FRAME = "primary"
+_CHECK_FIELDS = os.getenv("ROS_PYTHON_CHECK_FIELDS", default="") == "1"  # what the generated constructors read
+_FIELDS: dict[type, tuple[str, ...]] = {}
+
+
+def _new(cls, **fields):
+    """``cls(**fields)`` when ``fields`` names every field of the message, without the generated constructor's
+    default values for the fields it is given (see the module docstring); any other call is the constructor's."""
+    names = _FIELDS.get(cls)
+    if names is None:
+        names = _FIELDS[cls] = tuple(cls.get_fields_and_field_types())
+    if len(fields) != len(names) or not all(k in fields for k in names):
+        return cls(**fields)
+    msg = cls.__new__(cls)
+    msg._check_fields = _CHECK_FIELDS
+    for k in names:
+        setattr(msg, k, fields[k])  # the property setter: its checks (if enabled) and conversions
+    return msg
 
 
 def stamp(t: float) -> Time:
     """Sim time (s) → builtin_interfaces/Time, rounded to the nanosecond (avrd_common.wire.stamp_ns)."""
     sec, nanosec = stamp_ns(t)
-    return Time(sec=sec, nanosec=nanosec)
+    return _new(Time, sec=sec, nanosec=nanosec)
 
 
 def seconds(s: Time) -> float:
@@ -32,11 +55,11 @@ def seconds(s: Time) -> float:
 
 
 def header(t: float, frame: str = PRIMARY_FRAME) -> Header:
-    return Header(stamp=stamp(t), frame_id=frame)
+    return _new(Header, stamp=stamp(t), frame_id=frame)
 
 
 def vec3(v) -> Vector3:
-    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+    return _new(Vector3, x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
 def arr3(v: Vector3) -> np.ndarray:
@@ -44,7 +67,7 @@ def arr3(v: Vector3) -> np.ndarray:
 
 
 def quat(q) -> Quaternion:
-    return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
+    return _new(Quaternion, x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
 
 
 def arr4(q: Quaternion) -> np.ndarray:
@@ -60,7 +83,7 @@ def _flat(a: np.ndarray, n: int) -> list[float]:
 
 # --- truth -------------------------------------------------------------------------------------
 def chase_to_msg(c: ty.ChaseTruth, cycle: int, fuel_used: float, angular_momentum=None) -> am.ChaseState:
-    return am.ChaseState(
+    return _new(am.ChaseState,
         header=header(c.t),
         cycle=cycle,
         position=vec3(c.position),
@@ -80,7 +103,7 @@ def chase_from_msg(m: am.ChaseState) -> ty.ChaseTruth:
 
 
 def target_to_msg(tg: ty.TargetTruth, cycle: int) -> am.TargetState:
-    return am.TargetState(
+    return _new(am.TargetState,
         header=header(tg.t),
         cycle=cycle,
         attitude=quat(tg.attitude),
@@ -94,7 +117,7 @@ def target_from_msg(m: am.TargetState) -> ty.TargetTruth:
 
 
 def imu_to_msg(s: ty.ImuSample) -> am.ImuSample:
-    return am.ImuSample(stamp=stamp(s.t), attitude=quat(s.attitude), angular_rate=vec3(s.rate_body))
+    return _new(am.ImuSample, stamp=stamp(s.t), attitude=quat(s.attitude), angular_rate=vec3(s.rate_body))
 
 
 def imu_from_msg(m: am.ImuSample) -> ty.ImuSample:
@@ -103,7 +126,7 @@ def imu_from_msg(m: am.ImuSample) -> ty.ImuSample:
 
 def cycle_to_msg(ci: ty.CycleInput, fuel_used: float = 0.0) -> am.CycleTruth:
     flashes = [
-        am.FlashTruth(
+        _new(am.FlashTruth,
             index=f.index,
             lamp=f.lamp,
             chase=chase_to_msg(f.chase, ci.cycle, fuel_used),
@@ -111,7 +134,8 @@ def cycle_to_msg(ci: ty.CycleInput, fuel_used: float = 0.0) -> am.CycleTruth:
         )
         for f in ci.flashes
     ]
-    return am.CycleTruth(header=header(ci.t0), cycle=ci.cycle, flashes=flashes, imu=imu_to_msg(ci.imu), lens=ci.lens)
+    return _new(am.CycleTruth, header=header(ci.t0), cycle=ci.cycle, flashes=flashes, imu=imu_to_msg(ci.imu),
+                lens=ci.lens)
 
 
 def cycle_from_msg(m: am.CycleTruth) -> ty.CycleInput:
@@ -124,7 +148,7 @@ def centroids_to_msg(meas: ty.NavMeasurement, flash_times: list[float]) -> am.La
     flashes = []
     for i, c in enumerate(meas.centroids[:4]):
         flashes.append(
-            am.LampCentroid(
+            _new(am.LampCentroid,
                 stamp=stamp(flash_times[i] if i < len(flash_times) else meas.t),
                 lamp=c.lamp,
                 valid=bool(c.valid),
@@ -138,14 +162,14 @@ def centroids_to_msg(meas: ty.NavMeasurement, flash_times: list[float]) -> am.La
         )
     while len(flashes) < 4:
         flashes.append(
-            am.LampCentroid(valid=False, u=math.nan, v=math.nan, col=math.nan, row=math.nan, reason="not imaged")
+            _new(am.LampCentroid, valid=False, u=math.nan, v=math.nan, col=math.nan, row=math.nan, reason="not imaged")
         )
-    return am.LampCentroids(header=header(meas.t, "camera"), cycle=meas.cycle, lens=meas.lens, flashes=flashes)
+    return _new(am.LampCentroids, header=header(meas.t, "camera"), cycle=meas.cycle, lens=meas.lens, flashes=flashes)
 
 
 def measurement_to_msg(meas: ty.NavMeasurement) -> am.NavMeasurement:
     imu = meas.imu or ty.ImuSample(meas.t, np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3))
-    return am.NavMeasurement(
+    return _new(am.NavMeasurement,
         header=header(meas.t),
         cycle=meas.cycle,
         valid=bool(meas.valid),
@@ -177,7 +201,8 @@ def measurement_from_msg(m: am.NavMeasurement) -> ty.NavMeasurement:
 # --- estimates ---------------------------------------------------------------------------------
 # PositionEstimate (6 states) and AttitudeEstimate (7) share one layout: state, covariance, update bookkeeping.
 def _estimate_to_msg(cls, e, n: int):
-    return cls(
+    return _new(
+        cls,
         header=header(e.t),
         cycle=e.cycle,
         state=_flat(e.state, n),
@@ -227,7 +252,7 @@ def attitude_from_msg(m: am.AttitudeEstimate) -> ty.AttitudeEstimate:
 # --- guidance ----------------------------------------------------------------------------------
 def command_to_msg(c: ty.ThrusterCommand) -> am.ThrusterCommand:
     d = np.asarray(c.durations, dtype=float).reshape(14)
-    return am.ThrusterCommand(
+    return _new(am.ThrusterCommand,
         header=header(c.t, "chase"),
         cycle=c.cycle,
         on=[bool(x > 0.0) for x in d],
@@ -258,7 +283,7 @@ def guidance_status_to_msg(status: ty.GuidanceStatus) -> am.GuidanceStatus:
              "anticipation_s", "hold_reason"}
     extra = {f.name: getattr(status, f.name) for f in dataclasses.fields(status) if f.name not in named}
     roll, pitch, yaw = (float(x) for x in np.asarray(status.rpy_errors, dtype=float).reshape(3))
-    return am.GuidanceStatus(
+    return _new(am.GuidanceStatus,
         header=header(status.t),
         cycle=status.cycle,
         mode=status.mode,
@@ -289,7 +314,7 @@ def run_status_to_msg(t: float, cycle: int, state: str, outcome: str, fuel_used:
 
     rng = tip_distance(chase.position, chase.attitude, target.attitude, geometry.chase_docking_tip,
                        geometry.target_docking_tip)
-    return am.RunStatus(
+    return _new(am.RunStatus,
         header=header(t), cycle=cycle, state=state, outcome=outcome, sim_time=float(t), fuel_used=float(fuel_used),
         misalignment_deg=float(end.misalignment_deg) if end else math.nan,
         closing_speed=float(end.closing_speed_mps) if end else math.nan,

@@ -79,6 +79,53 @@ class ImuConfig:
     rate_noise_deg_s: float = field(default=0.001, metadata={"min": 0.0, "doc": "1σ per axis, deg/s"})
 
 
+@dataclass(frozen=True)
+class RfConfig:
+    """The RF range/direction aid (issue 13 §2; the report's §III.B "auxiliary RF guidance system"): a transponder
+    at the target centre, ranged and direction-found from the chase once per decision cycle, at the measurement
+    epoch. Range error N(0, (a + b·range)²), direction error a small rotation N(0, σ_θ²) per axis across the line of
+    sight, both white; no measurement beyond ``max_range_m``. Its own random stream (derived from the run seed), so
+    enabling it changes no other stream."""
+
+    enabled: bool = field(default=False, metadata={"doc": "publish the RF aid and fuse it in the position filter"})
+    range_sigma_m: float = field(default=0.1, metadata={"min": 0.0, "doc": "a of the range 1σ = a + b·range, m"})
+    range_sigma_rel: float = field(default=0.002, metadata={"min": 0.0, "max": 0.5,
+                                                            "doc": "b of the range 1σ = a + b·range"})
+    direction_sigma_deg: float = field(default=0.2, metadata={"min": 0.0, "max": 30.0,
+                                                              "doc": "1σ direction error per axis across the line of "
+                                                                     "sight, deg"})
+    max_range_m: float = field(default=1000.0, metadata={"min": 0.0, "doc": "no measurement beyond this range, m"})
+
+
+@dataclass(frozen=True)
+class AccelerometerConfig:
+    """Precision accelerometers (issue 13 §3; §III.B "precision accelerometers"): a body-mounted triad measuring the
+    specific force (the thrust; gravity is not felt), integrated from one measurement epoch to the next. Per axis:
+    a constant bias b ~ N(0, σ_b²) and scale-factor error s ~ N(0, σ_s²), drawn once per run, and white noise of
+    velocity random walk σ_w (m/s/√s); the body increments are rotated to the primary frame with the true attitude
+    of each integration step (the strapdown's attitude error is the IMU's, already in the filter's model). Its own
+    random stream, derived from the run seed."""
+
+    enabled: bool = field(default=False, metadata={"doc": "publish the accelerometer increments; the position filter "
+                                                          "combines them with the commanded thrust over the "
+                                                          "intervals that fire"})
+    bias_sigma_mps2: float = field(default=1e-4, metadata={"min": 0.0, "doc": "1σ constant bias per axis, m/s² "
+                                                                              "(1e-4 ≈ 10 µg)"})
+    scale_factor_sigma: float = field(default=1e-4, metadata={"min": 0.0, "max": 0.1,
+                                                              "doc": "1σ scale-factor error per axis (1e-4 = 100 ppm)"})
+    velocity_random_walk: float = field(default=3e-4, metadata={"min": 0.0, "doc": "white-noise 1σ of Δv over 1 s, "
+                                                                                   "m/s/√s"})
+
+
+@dataclass(frozen=True)
+class SensorsConfig:
+    """The auxiliary sensors beyond the report's (issue 13): both off by default; the ``modern`` profile turns both
+    on."""
+
+    rf: RfConfig = field(default_factory=RfConfig)
+    accelerometer: AccelerometerConfig = field(default_factory=AccelerometerConfig)
+
+
 def thruster_layout_of(chase: ChaseConfig) -> ThrusterLayout:
     """The true 14-thruster layout of the chase (forces from the chase section)."""
     return thruster_layout(chase.side_thrust_n, chase.axial_thrust_n)

@@ -32,6 +32,8 @@ from avrd_common.cycle_gate import CycleGate
 from avrd_common.faults import FaultsConfig
 from avrd_common.outcomes import Outcome
 from avrd_common.run_config import RunConfig
+from avrd_common.sensor_types import RangeDirection as RangeDirectionData
+from avrd_common.sensor_types import VelocityIncrement as VelocityIncrementData
 from avrd_common.types import SimInput, SimOutput
 from avrd_common.wiring import Wiring
 from avrd_msgs.msg import (
@@ -40,19 +42,36 @@ from avrd_msgs.msg import (
     CycleTruth,
     NavMeasurement,
     PositionEstimate,
+    RangeDirection,
     RunStatus,
     TargetState,
     ThrusterCommand,
+    VelocityIncrement,
 )
 from avrd_ros import msg_convert as mc
 from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section
 
 from . import viz
-from .config import ChaseConfig, ImuConfig, TargetConfig
+from .config import ChaseConfig, ImuConfig, SensorsConfig, TargetConfig
 from .stage import make_sim
 
 PACE_VAR = "AVRD_PACE"
 """Environment variable a sim in its own process reads its pace from (unset or empty: unpaced)."""
+
+
+def rf_to_msg(x: RangeDirectionData) -> RangeDirection:
+    """The RF aid's sample as its message (avrd_msgs/RangeDirection)."""
+    return RangeDirection(header=mc.header(x.t), cycle=int(x.cycle), valid=bool(x.valid), reason=str(x.reason),
+                          range=float(x.range_m), direction=mc.vec3(x.direction_body),
+                          range_sigma=float(x.range_sigma_m), direction_sigma=float(x.direction_sigma_rad))
+
+
+def accel_to_msg(x: VelocityIncrementData) -> VelocityIncrement:
+    """The accelerometers' sample as its message (avrd_msgs/VelocityIncrement)."""
+    return VelocityIncrement(header=mc.header(x.t), cycle=int(x.cycle), valid=bool(x.valid),
+                             interval_start=mc.stamp(x.t_start), delta_p=mc.vec3(x.delta_p),
+                             delta_v=mc.vec3(x.delta_v),
+                             covariance=[float(v) for v in np.asarray(x.cov, dtype=float).reshape(36)])
 
 
 def check_pace(pace: float | None) -> float | None:
@@ -75,7 +94,8 @@ class SimNode(Node):
         self.wiring = Wiring.of(scenario)
         self.stage = make_sim(section(scenario, "target", TargetConfig), section(scenario, "chase", ChaseConfig),
                               section(scenario, "imu", ImuConfig), self.run_config, int(scenario["seed"]),
-                              faults=section(scenario, "faults", FaultsConfig))
+                              faults=section(scenario, "faults", FaultsConfig),
+                              sensors=section(scenario, "sensors", SensorsConfig) if "sensors" in scenario else None)
         self.truth = self.stage.truth
         self.geometry = geo.Geometry()
         q = LOCKSTEP_QOS
@@ -88,6 +108,10 @@ class SimNode(Node):
                        for name, topic in (("target", tp.TF_TARGET), ("chase", tp.TF_CHASE), ("camera", tp.TF_CAMERA))}
         self.pub_markers = self.create_publisher(MarkerArray, tp.MARKERS, q)
         self.pub_path = self.create_publisher(Marker, tp.PATH_MARKER, q)
+        # the auxiliary sensors (issue 13), each on its own topic when the scenario enables it
+        self.pub_rf = self.create_publisher(RangeDirection, tp.RF, q) if self.wiring.rf else None
+        self.pub_accel = self.create_publisher(VelocityIncrement, tp.ACCELEROMETER, q) if self.wiring.accelerometer \
+            else None
         # cycle k closes when guidance's command k and the measurement k (target-lost monitor) are both in
         self.gate = CycleGate({"cmd", "meas"}, self._close_cycle)
         self.create_subscription(ThrusterCommand, tp.THRUSTER_COMMAND, lambda m: self.gate.put("cmd", m.cycle, m), q)
@@ -204,6 +228,10 @@ class SimNode(Node):
         ci = out.cycle
         assert ci is not None
         fuel = float(out.fuel_used_kg)
+        if self.pub_rf is not None and self.stage.rf is not None:  # before the truth: they gate the same cycle
+            self.pub_rf.publish(rf_to_msg(self.stage.rf))
+        if self.pub_accel is not None and self.stage.accel is not None:
+            self.pub_accel.publish(accel_to_msg(self.stage.accel))
         self.pub_cycle.publish(mc.cycle_to_msg(ci, fuel))
         epoch = ci.flashes[3]
         self.pub_chase.publish(mc.chase_to_msg(epoch.chase, ci.cycle, fuel))

@@ -53,7 +53,7 @@ from .plan import (
 )
 from .store import CAMPAIGN, RESULTS, _check_same_campaign, _json_line, _write_json, read_results, repair_results
 from .summary import cell_summary, memory_profile
-from .task import _failed_row, execute
+from .task import _failed_row, execute, warm_worker
 
 CONNECT_TIMEOUT_S = 5.0
 PROBE_TIMEOUT_S = 2.0
@@ -238,6 +238,8 @@ def run_campaign(
             if client is None:
                 scratch = tempfile.TemporaryDirectory(prefix="avrd-dask-")
                 cluster, client = _local_cluster(workers, scratch.name)
+            with contextlib.suppress(Exception):  # worker start-up, not run time: imports before the first run
+                client.run(warm_worker, engine)  # (each worker once; on a cluster's workers, idempotent)
             runs_started = time.monotonic()
             new_rows = _execute_all(client, todo, results, bar)
             runs_finished = time.monotonic()
@@ -323,16 +325,20 @@ def _execute_all(client, todo: Sequence[RunSpec], results: pathlib.Path, bar: _P
     return rows
 
 
-def throughput(runs: int = 4, workers: int = 2, engine: str = "graph") -> dict[str, Any]:
-    """Runs per minute per worker: a tiny campaign of ``short_oracle`` (start-up excluded from the rate)."""
+def throughput(runs: int = 4, workers: int = 2, engine: str = "graph", scenario: str = "short_oracle",
+               time_limit_s: float | None = None) -> dict[str, Any]:
+    """Runs per minute per worker: a tiny campaign of ``scenario`` at 1000 deg/h pitch (``short_oracle``: at rest,
+    200 s; others: the campaign's default time limit), start-up excluded from the rate."""
+    rate = 0.0 if scenario == "short_oracle" else 1000.0
+    limit = time_limit_s if time_limit_s is not None else (200.0 if scenario == "short_oracle" else 400.0)
     with tempfile.TemporaryDirectory(prefix="avrd-throughput-") as tmp:
-        r = run_campaign(["phase3"], [0.0], ["pitch"], runs, tmp, workers=workers, time_limit_s=200.0,
-                         engine=engine, progress=False, scenario="short_oracle")
+        r = run_campaign(["phase3"], [rate], ["pitch"], runs, tmp, workers=workers, time_limit_s=limit,
+                         engine=engine, progress=False, scenario=scenario)
         rows = read_results(pathlib.Path(tmp) / RESULTS)
     minutes = r["runs_wall_s"] / 60.0
     per_min = runs / minutes if minutes > 0 else None
     walls = [x["wall_time_s"] for x in rows if x.get("wall_time_s") is not None]
-    return {"runs": runs, "workers": workers, "engine": engine, "scenario": "short_oracle",
+    return {"runs": runs, "workers": workers, "engine": engine, "scenario": scenario, "rate_deg_h": rate,
             "docked": r["docked"], "failed": r["status"]["failed"], "campaign_wall_s": r["wall_time_s"],
             "runs_wall_s": r["runs_wall_s"], "runs_per_minute": per_min,
             "runs_per_minute_per_worker": per_min / workers if per_min else None,

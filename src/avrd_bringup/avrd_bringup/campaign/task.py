@@ -85,6 +85,25 @@ class _Watchdog:
                 ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(self.tid), None)
 
 
+def warm_worker(engine: str) -> bool:
+    """Import, once per worker process, what a run of ``engine`` imports (the pure cores with numpy, scipy and OpenCV;
+    for the graph also rclpy, the messages, the runner, the recorder and every node module), so the first run of a
+    worker costs what the others cost (run with ``client.run`` before the runs are submitted). Never raises."""
+    import importlib
+
+    try:
+        from .. import assembly, pipeline  # noqa: F401  (the pure cores, their numpy/scipy/OpenCV)
+
+        if engine == "graph":
+            from .. import recorder, runner  # noqa: F401
+
+            for module, _cls in runner.NODE_MODULES.values():
+                importlib.import_module(module)
+    except Exception:  # a broken import shows in the run's own row, with its traceback
+        return False
+    return True
+
+
 def _rss_mb() -> float:
     import psutil
 

@@ -162,6 +162,8 @@ def print_summary(r: RunResult) -> None:
     print(f"misalignment       {f(r.misalignment_deg, ' deg', '{:.2f}')}")
     print(f"lateral miss       {f(r.lateral_miss_m, ' m')}")
     print(f"closing speed      {f(r.closing_speed_mps, ' m/s')}")
+    if r.faults:
+        print(f"injected faults    {'  '.join(r.faults)}")
     print(f"wall time          {f(r.wall_time_s, ' s', '{:.2f}')}   (real-time factor {r.realtime_factor}, "
           f"mode {r.engine}, guidance {r.guidance}, profile {r.profile})")
     print(f"bag                {next(pathlib.Path(str(r.bag)).glob('*.mcap'), r.bag)}   (open this .mcap in Foxglove; "

@@ -20,9 +20,39 @@ Choices where the seed is unclear (docs/seed-digest.md §4.4, §9):
   with its body rate and the commanded torques (``rotation_aware``, :class:`propes.AttitudeTrack`), or held
   (the one-attitude model); before any IMU sample the firing direction is unknown: no mean acceleration and an
   isotropic F² per-axis uncertainty.
+
+The auxiliary sensors (issue 13 §2, §3; the report's §III.B: "an auxiliary RF guidance system that could provide
+at least range and direction to the target when the docking aid is out of view", "precision accelerometers …
+slowing the growth of estimation error"), passed to :meth:`PositionFilterStage.step` with cycle k's inputs:
+
+* **RF range/direction** (:func:`rf_measurement`): range ρ and unit line of sight u (chase body) to the target
+  centre at the primary origin, so h(x) = (|r|, −A_c r/|r|). Linearised about the measurement it is a position
+  measurement z = −ρ A_cᵀ u with H = [I₃ 0] and R = σ_ρ² d dᵀ + ρ² (σ_u² + σ_q²)(I − d dᵀ), d = A_cᵀ u (σ_q the
+  IMU attitude noise the filter assumes: A_c is the IMU's); the error of the linearisation is O(σ_u²) relative,
+  below 1e-5 here. It goes through INCORP and its gate like the video. ``rf_fusion: no_video`` (default) fuses it
+  only in the cycles whose video measurement was not used, as the report proposes the aid; ``always`` after
+  every video update too (its errors are independent of the camera's).
+* **Accelerometers** (``step(…, accel=…)``): the increments z = (Δp, Δv) of the measured specific force over the
+  interval from the previous epoch to this one (covariance R, as the sensor states it) are combined with the
+  commanded thrust: PROPES runs as without them, giving x_c, P_c and Q_t (the part of P_c due to the firings'
+  thrust errors, Σ S_j P_ej S_jᵀ); y = z − d_c (d_c the commanded thrust's effect, x_c minus the thrust-free
+  propagation) measures the thrust error, so x ← x_c + K y, P ← P_c − K Q_t with K = Q_t (Q_t + R)⁻¹: the sensor
+  takes over where its R is below the thrust uncertainty (a long firing: 3 % of 0.1 m/s against 3.5e-4 m/s)
+  and the commanded model where it is not (the 10 ms pulses of the modern allocation). When y is not
+  consistent with Q_t + R (χ²₆ beyond ``gate_probability``: a thrust fault) or nothing was commanded but the
+  measured Δv is ``accelerometer_detect_sigma`` σ from zero (a stuck-on thruster), the accelerometers alone:
+  x ← x_c + y, P ← P_c − Q_t + R. Either way the consider states are marginalised out (this interval's thrust
+  was measured; a firing going on past the epoch is measured in the next interval, as a new firing). Coasting
+  intervals are left to the (thrust-free) propagation, so the accelerometers' bias and noise do not enter
+  them, as Apollo's average-g navigation used its accelerometers only in powered flight. The cross-covariance
+  between the carried consider states and the state is left out of Q_t (an approximation, at firings that
+  straddle an epoch). The timing: command k−1 is computed at epoch k−1, fires from 19/30 s later, and the sample
+  of cycle k reports what actually fired over [epoch k−1, epoch k].
+  The mass bookkeeping stays the commanded one.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -34,8 +64,9 @@ from avrd_common import quaternion as qt
 from avrd_common.constants import N_THRUSTERS
 from avrd_common.geometry import ThrusterLayout
 from avrd_common.rigid_body import chase_inertia_diag
+from avrd_common.sensor_types import RangeDirection, VelocityIncrement
 from avrd_common.stats import chi2_ppf
-from avrd_common.types import NavMeasurement, PositionEstimate, ThrusterCommand
+from avrd_common.types import FilterInput, NavMeasurement, PositionEstimate, ThrusterCommand
 
 from ..config import PositionFilterConfig
 from . import propes
@@ -89,6 +120,17 @@ def incorp(
     return UpdateResult(x_new, 0.5 * (p_new + p_new.T), nis, True)
 
 
+def rf_measurement(rf: RangeDirection, rot_primary_from_body: np.ndarray,
+                   attitude_sigma_rad: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The RF aid as a chase-position measurement (module docstring): z = −ρ A_cᵀ u and its R (primary frame)."""
+    u = np.asarray(rf.direction_body, dtype=float)
+    d = rot_primary_from_body @ (u / np.linalg.norm(u))
+    rho = float(rf.range_m)
+    dd = np.outer(d, d)
+    r = rf.range_sigma_m**2 * dd + rho * rho * (rf.direction_sigma_rad**2 + attitude_sigma_rad**2) * (np.eye(3) - dd)
+    return -rho * d, 0.5 * (r + r.T)
+
+
 class PositionFilterStage(FilterStage[PositionEstimate]):
     """The position-filter stage: INCORP at each measurement epoch, PROPES to the next (DOCK steps 12, 18).
 
@@ -126,6 +168,7 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
         self._rot: np.ndarray | None = None  # A_cᵀ from the latest IMU sample
         self._imu: tuple[float, np.ndarray, np.ndarray] | None = None  # (t, q, body rate) of that sample
         self._serial = 0
+        self._accel_in: VelocityIncrement | None = None  # this cycle's accelerometer sample, during step
 
     # --- read-only views -------------------------------------------------------------------
     @property
@@ -143,6 +186,61 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
 
     def _state_and_cov(self) -> tuple[np.ndarray, np.ndarray]:
         return self._x.copy(), self._p[:6, :6].copy()
+
+    # --- one cycle -------------------------------------------------------------------------
+    def step(self, inputs: FilterInput, rf: RangeDirection | None = None,
+             accel: VelocityIncrement | None = None) -> PositionEstimate:
+        """Cycle k (:meth:`FilterStage.step`), with the auxiliary sensors' cycle-k samples when they run: the
+        accelerometer increments in the propagation, the RF aid after the video update (module docstring)."""
+        self._accel_in = accel
+        try:
+            est = super().step(inputs)
+        finally:
+            self._accel_in = None
+        if rf is None or not est.valid:  # the measurement's stamp was refused: nothing more this cycle
+            return est
+        if not getattr(rf, "valid", False) or (self.config.rf_fusion == "no_video" and est.measurement_used):
+            return est
+        return self._rf_update(rf, est)
+
+    def _rf_update(self, rf: RangeDirection, video: PositionEstimate) -> PositionEstimate:
+        tol = self.config.epoch_tolerance_s
+        why = f"video: {video.reason}" if video.reason else ""
+        cycle = int(video.cycle)
+        try:
+            t = float(rf.t)
+            rho, s_r, s_d = float(rf.range_m), float(rf.range_sigma_m), float(rf.direction_sigma_rad)
+        except (TypeError, ValueError):
+            t = rho = s_r = s_d = float("nan")
+        reason = check_vector(getattr(rf, "direction_body", None), 3, "rf direction")
+        if not reason and not all(math.isfinite(v) for v in (t, rho, s_r, s_d)):
+            reason = "rf: non-finite value"
+        elif not reason and abs(t - self.epoch) > tol:
+            reason = f"rf: stamp {t:.6f} s is not the epoch {self.epoch:.6f} s"
+        elif not reason and (rho <= 0.0 or s_r <= 0.0 or s_d < 0.0
+                             or float(np.linalg.norm(rf.direction_body)) == 0.0):
+            reason = "rf: range, sigmas or direction out of range"
+        elif not reason and self._imu is None:
+            reason = "rf: no IMU attitude yet"
+        if reason:
+            self._rejected += 1
+            return dataclasses.replace(video, rejected_total=self._rejected,
+                                       reason=f"{video.reason}; rf refused: {reason}" if video.reason else
+                                       f"rf refused: {reason}")
+        assert self._imu is not None
+        z, r = rf_measurement(rf, qt.dcm(self._imu[1]).T, math.radians(self.config.imu_attitude_sigma_deg))
+        try:
+            res = incorp(self._x, self._p, z, r, self._gate)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            res = UpdateResult(self._x, self._p, float("nan"), False, f"update failed ({exc})")
+        if not res.accepted or not (np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.p))):
+            self._rejected += 1
+            note = f"rf rejected: {res.reason or 'non-finite values'}"
+            return dataclasses.replace(video, rejected_total=self._rejected,
+                                       reason=f"{video.reason}; {note}" if video.reason else note)
+        self._x, self._p = res.x, res.p
+        return self._estimate(cycle, True, res.nis, f"rf range/direction used; {why}" if why else
+                              "rf range/direction used")
 
     # --- the two equations -----------------------------------------------------------------
     def update(self, meas: NavMeasurement) -> PositionEstimate:
@@ -317,26 +415,91 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
             cfg.mean_motion if cfg.gravity_gradient else None,
             cfg.orbit_epoch_s,
         )
+        use_accel = self._use_accel(overlapping, ta, te)
         m = np.eye(p.shape[0])
         m[:6, :6] = res.phi
         sens = {f.key: s for f, s in zip(aug_firings, res.sens, strict=True)}
+        q_thrust = np.zeros((6, 6))  # the commanded thrust's error covariance over this interval (accelerometers)
         for i, k in enumerate(keys):
             if k in sens:
                 m[:6, 6 + 3 * i : 9 + 3 * i] = sens[k]
+                if use_accel:
+                    q_thrust += sens[k] @ p[6 + 3 * i : 9 + 3 * i, 6 + 3 * i : 9 + 3 * i] @ sens[k].T
         p = m @ p @ m.T
         p[:6, :6] += self._qc * ((te - ta) / c.CYCLE_DT)
         # firings that are over leave the consider set (marginalisation: drop their rows and columns)
         tol = cfg.epoch_tolerance_s
         keep = [i for i, k in enumerate(keys) if k in by_key and by_key[k].t_end > te + tol]
+        x = res.x
+        if use_accel:  # what was fired is measured: fuse it, and no consider state is left (module docstring)
+            x, p = self._fuse_accel(res.x, p[:6, :6], q_thrust, ta, te)
+            keep = []
         idx = list(range(6)) + [6 + 3 * i + d for i in keep for d in range(3)]
         p = p[np.ix_(idx, idx)]
-        if not (np.all(np.isfinite(res.x)) and np.all(np.isfinite(p))):
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))):
             self._rejected += 1
             self._add_note("propagation produced non-finite values; state kept")
             return
-        self._x = res.x
+        self._x = x
         self._p = 0.5 * (p + p.T)
         self._aug = [keys[i] for i in keep]
         self._firings = [f for f in firings if f.t_end > te + tol]
         self._mass = res.mass
         self._moved_to(te)
+
+    def _fuse_accel(self, x_cmd: np.ndarray, p_cmd: np.ndarray, q_thrust: np.ndarray, ta: float,
+                    te: float) -> tuple[np.ndarray, np.ndarray]:
+        """The commanded propagation (x_cmd, P_cmd, of which Q_t is the thrust errors' part) combined with the
+        accelerometers' increments z (covariance R): y = z − d_cmd measures the thrust error, K = Q_t (Q_t + R)⁻¹,
+        x ← x_cmd + K y, P ← P_cmd − K Q_t; when y is not consistent with Q_t + R (χ²₆ beyond the gate: the
+        thrusters did not do what was commanded) or nothing was commanded, the accelerometers alone: K = I,
+        P ← P_cmd − Q_t + R."""
+        cfg = self.config
+        acc = self._accel_in
+        assert acc is not None
+        free = propes.propagate(self._x, ta, te, [], None, self._mass, cfg.fuel_per_impulse, self._min_mass,
+                                cfg.mean_motion if cfg.gravity_gradient else None, cfg.orbit_epoch_s)
+        z = np.concatenate([np.asarray(acc.delta_p, dtype=float), np.asarray(acc.delta_v, dtype=float)])
+        r = np.asarray(acc.cov, dtype=float)
+        r = 0.5 * (r + r.T)
+        y = z - (x_cmd - free.x)
+        s = q_thrust + r
+        try:
+            k = np.linalg.solve(s, q_thrust).T  # Q_t S⁻¹ (both symmetric)
+            d2 = float(y @ np.linalg.solve(s, y))
+        except np.linalg.LinAlgError:
+            k, d2 = np.eye(6), math.inf
+        if not np.any(q_thrust) or d2 > chi2_ppf(cfg.gate_probability, 6):
+            if np.any(q_thrust):
+                self._add_note(f"accelerometers disagree with the commanded thrust (d² {d2:.3g}): used alone")
+            return x_cmd + y, p_cmd - q_thrust + r
+        p = p_cmd - k @ q_thrust
+        return x_cmd + k @ y, 0.5 * (p + p.T)
+
+    def _use_accel(self, commanded: list[propes.Firing], ta: float, te: float) -> bool:
+        """Whether this interval propagates with the accelerometer sample (module docstring); a bad sample is
+        refused (counted, noted) and the commanded thrust used."""
+        acc = self._accel_in
+        if acc is None or not getattr(acc, "valid", False):
+            return False
+        tol = self.config.epoch_tolerance_s
+        reason = (check_vector(getattr(acc, "delta_p", None), 3, "accelerometer delta_p")
+                  or check_vector(getattr(acc, "delta_v", None), 3, "accelerometer delta_v")
+                  or check_spd(getattr(acc, "cov", None), 6, "accelerometer covariance"))
+        if not reason:
+            try:
+                t_a, t_b = float(acc.t_start), float(acc.t)
+            except (TypeError, ValueError):
+                t_a = t_b = float("nan")
+            if not (abs(t_a - ta) <= tol and abs(t_b - te) <= tol):
+                reason = f"accelerometer interval [{t_a:.6f}, {t_b:.6f}] s is not [{ta:.6f}, {te:.6f}] s"
+        if reason:
+            self._rejected += 1
+            self._add_note(f"accelerometer refused: {reason}")
+            return False
+        if commanded:
+            return True
+        dv = np.asarray(acc.delta_v, dtype=float)
+        cov_v = np.asarray(acc.cov, dtype=float)[3:, 3:]
+        k = self.config.accelerometer_detect_sigma
+        return float(dv @ np.linalg.solve(cov_v, dv)) > k * k

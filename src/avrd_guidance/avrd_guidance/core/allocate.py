@@ -15,10 +15,25 @@ computes per-thruster durations (s) using the per-channel structure of the layou
 Choices (seed silent): a channel whose durations exceed ``max_pulse`` is scaled down as a whole, which
 keeps the direction of its (force, torque) request; pulses shorter than ``min_pulse`` are dropped (a
 thruster's minimum impulse bit).
+
+Around a failed thruster (``excluded``, declared by :mod:`.thruster_fdi`; a project addition, the report has no
+fault handling) the channel rule no longer applies: :func:`general_durations` solves the whole problem over the
+remaining thrusters, minimum fuel Σ F_j d_j subject to (force matrix, torque matrix) · d = (J, H) and
+0 ≤ d ≤ max_pulse (a linear program, HiGHS). Where that is infeasible because the request is too large, force
+and torque are scaled down (the torque first), as the channel rule scales a channel; where a torque direction is
+lost, the bounded least squares closest to the request (rows in seconds of one side thruster, force, or of one
+at the arm, torque; the torque rows weighted 3×). A z side thruster (6–9) has a spare: the roll couples fire as pure z
+forces (10+13: +z, 11+12: −z), so e.g. without 6 a −pitch torque is 9 + 10 + 13. A y thruster (2–5) has none
+(no other thruster gives a yaw torque): without 2 a +yaw torque comes only with 5's −y force, and the least
+squares trades the two. Nothing excluded, the channel rule runs unchanged (fault-free runs are bit-identical);
+the linear program then finds the same fuel for requests within one channel and never more for mixed ones.
 """
 from __future__ import annotations
 
+from collections.abc import Collection
+
 import numpy as np
+from scipy.optimize import linprog, lsq_linear
 
 from avrd_common import constants as c
 from avrd_common.constants import N_THRUSTERS
@@ -54,16 +69,21 @@ def impulse_durations(
     layout: ThrusterLayout,
     max_pulse: float = c.CYCLE_DT,
     min_pulse: float = 0.0,
+    excluded: Collection[int] = (),
 ) -> np.ndarray:
     """Durations (14,) in [0, max_pulse] s delivering the body impulses J (N·s) and H (N·m·s) at least cost.
 
-    Non-finite requests give all-zero durations (never fire on garbage).
+    ``excluded``: 0-based thrusters never to fire (declared failed): the general allocation
+    (:func:`general_durations`) instead of the channel rule. Non-finite requests give all-zero durations (never
+    fire on garbage).
     """
     jf = np.asarray(force_impulse, dtype=float).reshape(3)
     ht = np.asarray(torque_impulse, dtype=float).reshape(3)
     d = np.zeros(N_THRUSTERS)
     if not (np.all(np.isfinite(jf)) and np.all(np.isfinite(ht))) or max_pulse <= 0.0:
         return d
+    if excluded:
+        return general_durations(jf, ht, layout, max_pulse, min_pulse, excluded)
     channels: list[dict[int, float]] = []
     fx_plus = float(layout.force_matrix[0, X_PLUS])
     fx_minus = -float(layout.force_matrix[0, X_MINUS])
@@ -87,3 +107,71 @@ def impulse_durations(
             d[j] += t * scale
     d[d < min_pulse] = 0.0
     return np.clip(d, 0.0, max_pulse)
+
+
+def general_durations(
+    force_impulse: np.ndarray,
+    torque_impulse: np.ndarray,
+    layout: ThrusterLayout,
+    max_pulse: float = c.CYCLE_DT,
+    min_pulse: float = 0.0,
+    excluded: Collection[int] = (),
+) -> np.ndarray:
+    """Minimum-fuel durations (14,) over the thrusters not ``excluded`` (0-based) meeting J and H exactly, else
+    the bounded least squares closest to them (module docstring). Pulses under ``min_pulse`` are dropped."""
+    want = np.concatenate([np.asarray(force_impulse, dtype=float).reshape(3),
+                           np.asarray(torque_impulse, dtype=float).reshape(3)])
+    d = np.zeros(N_THRUSTERS)
+    if not np.all(np.isfinite(want)) or max_pulse <= 0.0:
+        return d
+    use = np.array([j for j in range(N_THRUSTERS) if j not in set(excluded)], dtype=int)
+    if use.size == 0 or not np.any(want):
+        return d
+    b = np.vstack([layout.force_matrix, layout.torque_matrix])[:, use]
+    # rows in seconds of one side thruster (force) and of one side thruster at the arm (torque): comparable units
+    f_side = float(np.median(layout.forces))
+    arm = float(np.max(np.abs(layout.positions)))
+    scale = np.concatenate([np.full(3, 1.0 / f_side), np.full(3, 1.0 / (f_side * arm))])
+    bs, ws = b * scale[:, None], want * scale
+    x = _exact(bs, ws, layout.forces[use], max_pulse)
+    if x is None:
+        x = _scaled(bs, ws, layout.forces[use], max_pulse)
+    if x is None:
+        x = np.asarray(lsq_linear(bs * _LS_ROWS[:, None], ws * _LS_ROWS, bounds=(0.0, max_pulse), method="bvls").x,
+                       dtype=float)
+    d[use] = np.clip(x, 0.0, max_pulse)
+    d[d < max(min_pulse, 1e-9)] = 0.0
+    return d
+
+
+_LS_ROWS = np.array([1.0, 1.0, 1.0, 3.0, 3.0, 3.0])
+"""Least-squares row weights (force, torque): the attitude first, as it keeps the aid in the field of view."""
+
+
+def _exact(bs: np.ndarray, ws: np.ndarray, cost: np.ndarray, max_pulse: float) -> np.ndarray | None:
+    """Minimum cost d with bs d = ws, 0 ≤ d ≤ max_pulse, or None when infeasible."""
+    res = linprog(cost, A_eq=bs, b_eq=ws, bounds=(0.0, max_pulse), method="highs")
+    return np.asarray(res.x, dtype=float) if res.status == 0 and res.x is not None else None
+
+
+def _scaled(bs: np.ndarray, ws: np.ndarray, cost: np.ndarray, max_pulse: float) -> np.ndarray | None:
+    """A request too large for the pulses: as the channel rule scales a channel down, scale the force by s_f and the
+    torque by s_t ∈ [0, 1] (the torque first: max 10 s_t + s_f), then the least cost at those scales; None when
+    the torque cannot be had in its direction at all (s_t = 0 with a torque asked: a direction lost)."""
+    n = bs.shape[1]
+    a_eq = np.zeros((6, n + 2))
+    a_eq[:, :n] = bs
+    a_eq[:3, n] = -ws[:3]
+    a_eq[3:, n + 1] = -ws[3:]
+    obj = np.zeros(n + 2)
+    obj[n], obj[n + 1] = -1.0, -10.0
+    bounds = [(0.0, max_pulse)] * n + [(0.0, 1.0), (0.0, 1.0)]
+    res = linprog(obj, A_eq=a_eq, b_eq=np.zeros(6), bounds=bounds, method="highs")
+    if res.status != 0 or res.x is None:
+        return None
+    s_f, s_t = float(res.x[n]), float(res.x[n + 1])
+    if np.any(ws[3:]) and s_t < 1e-6:
+        return None
+    scaled = np.concatenate([ws[:3] * s_f, ws[3:] * s_t]) * (1.0 - 1e-9)
+    best = _exact(bs, scaled, cost, max_pulse)
+    return best if best is not None else np.asarray(res.x[:n], dtype=float)

@@ -33,6 +33,12 @@ Choices (seed unclear, documented):
 * Blind cycles: the count of consecutive cycles whose measurement is invalid (held cycles included) goes to
   THRUST's blind back-away (:func:`avrd_guidance.core.conlaw.aid_loss_backaway`).
 * Lens: "long" beyond 15 m of estimated range (DOCK), "short" inside.
+* Thruster faults (a project addition; the report has none): with ``fault_detection`` and the ``modern``
+  allocation, every fresh IMU sample and every issued command go to :class:`.thruster_fdi.ThrusterFdi`, which
+  compares the momentum change the IMU shows with the one the commanded torque impulses predict; a thruster it
+  declares failed is excluded from the allocation from the next command on (:func:`.allocate.general_durations`)
+  and listed in ``GuidanceStatus.failed_thrusters``. Until a declaration nothing changes (fault-free runs are
+  bit-identical with it on or off). ``table2`` (the report's SELECT) has no fault detection.
 """
 from __future__ import annotations
 
@@ -60,6 +66,7 @@ from .conlaw import chase_inertia_diag
 from .rpy import aid_centering_errors, predicted_rpy_errors, target_body_rate
 from .setgol import predict_attitude_rk2
 from .thrust import Knowledge, acquire, centres_aid, lens_for_range, plan, unseen_dv, unseen_rate
+from .thruster_fdi import ThrusterFdi
 
 
 def _finite_array(x: object, shape: tuple[int, ...]) -> np.ndarray | None:
@@ -93,6 +100,7 @@ class PaperGuidance:
         self.layout: ThrusterLayout = config.vehicle.layout()
         self.geometry = geometry
         self._inv_i_t = 1.0 / np.asarray(config.target_inertia_diag, dtype=float)
+        self._fdi = ThrusterFdi(self.layout) if config.fault_detection and config.allocation == "modern" else None
         self.reset()
 
     def reset(self) -> None:
@@ -101,12 +109,25 @@ class PaperGuidance:
         self._raw_q_t: np.ndarray | None = None
         self._last: ThrusterCommand | None = None
         self._aid_lost = 0  # consecutive cycles without a valid measurement
+        if self._fdi is not None:
+            self._fdi.reset()
+
+    def _failed(self) -> tuple[int, ...]:
+        """0-based thrusters declared failed (none without fault detection)."""
+        return self._fdi.failed if self._fdi is not None else ()
+
+    def _issue(self, cmd: ThrusterCommand, status: GuidanceStatus) -> GuidanceOutput:
+        """The command (recorded for the unseen-firing corrections and the FDI) and its status."""
+        self._last = cmd
+        if self._fdi is not None:
+            self._fdi.command(cmd)
+        status.failed_thrusters = tuple(j + 1 for j in self._failed())
+        return GuidanceOutput(cmd, status)
 
     # --- helpers ----------------------------------------------------------------------------------
     def _hold(self, cycle: int, t_cmd: float, reason: str, lens: Lens = "long") -> GuidanceOutput:
         cmd = ThrusterCommand(cycle, t_cmd, np.zeros(N_THRUSTERS), lens, "hold", reason)
-        self._last = cmd
-        return GuidanceOutput(cmd, GuidanceStatus(cycle, t_cmd, "hold", reason, self.profile))
+        return self._issue(cmd, GuidanceStatus(cycle, t_cmd, "hold", reason, self.profile))
 
     def _target(self, att: AttitudeEstimate | None, meas: NavMeasurement) -> tuple[np.ndarray, np.ndarray, float] | str:
         """(q_t, L, epoch) or a hold reason."""
@@ -141,6 +162,8 @@ class PaperGuidance:
         cycle = int(meas.cycle)
         t_cmd = meas.t - c.MEASUREMENT_OFFSET + c.COMMAND_OFFSET
         self._aid_lost = 0 if meas.valid else self._aid_lost + 1
+        if self._fdi is not None:  # the rate change since the last epoch against the commands fired in between
+            self._fdi.observe(meas.imu, self.mass)
         state = _finite_array(pos.state, (6,))
         if state is None:
             return self._hold(cycle, t_cmd, "position estimate is not finite")
@@ -176,7 +199,7 @@ class PaperGuidance:
         p_cmd = (phi @ p @ phi.T)[:3, :3]
         if isinstance(tgt, str):  # the target's attitude is not known (well enough): acquisition, never a guess
             know = Knowledge(x_cmd, v_cmd, q_c, w_c, self.mass, qt.IDENTITY, np.zeros(3), np.zeros(3), p_cmd,
-                             self._aid_lost)
+                             self._aid_lost, self._failed())
             durations, status = acquire(know, self.config, self.layout, self.geometry, self.profile)
             status.hold_reason = tgt
             return self._command(cycle, t_cmd, durations, status, meas, x_cmd)
@@ -197,7 +220,8 @@ class PaperGuidance:
             errors = aid_centering_errors(x_cmd if x_img is None else x_img, a_c, qt.dcm(q_t_cmd),
                                           self.geometry.lamps, self.geometry.camera_offset)
 
-        know = Knowledge(x_cmd, v_cmd, q_c, w_c, self.mass, q_t_cmd, l_t, w_t, p_cmd, self._aid_lost)
+        know = Knowledge(x_cmd, v_cmd, q_c, w_c, self.mass, q_t_cmd, l_t, w_t, p_cmd, self._aid_lost,
+                         self._failed())
         durations, status = plan(
             know, self.config, self.layout, self.geometry, self.profile, self.profile == "phase3", errors
         )
@@ -209,7 +233,6 @@ class PaperGuidance:
         self.mass -= c.FUEL_PER_IMPULSE * float(self.layout.forces @ durations)
         lens = lens_for_range(float(np.linalg.norm(x_cmd)), self.config)
         cmd = ThrusterCommand(cycle, t_cmd, durations, lens, status.mode)
-        self._last = cmd
         status.cycle, status.t, status.profile = cycle, t_cmd, self.profile
         status.measurement_valid, status.mass_kg = bool(meas.valid), self.mass
-        return GuidanceOutput(cmd, status)
+        return self._issue(cmd, status)

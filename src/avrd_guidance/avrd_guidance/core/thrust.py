@@ -63,6 +63,7 @@ class Knowledge:
     w_t_body: np.ndarray  # target body rate used for the goal velocity and error rates
     pos_cov: np.ndarray  # (3, 3) position covariance (zeros for the oracle)
     aid_lost_cycles: int = 0  # consecutive cycles without a valid measurement of the aid (0 for the oracle)
+    failed_thrusters: tuple[int, ...] = ()  # 0-based, declared failed by the FDI: the allocation avoids them
 
 
 def plan(
@@ -114,7 +115,8 @@ def plan(
         k.chase_pos, k.chase_vel, goal_pos, goal_vel, a_c, k.mass, tip_distance, config, profile, final, away,
         floor,
     )
-    torque_impulse, durations, fuel_trans = _allocate(tc.impulse_body, errors, rates, k.mass, config, layout)
+    torque_impulse, durations, fuel_trans = _allocate(tc.impulse_body, errors, rates, k.mass, config, layout,
+                                                      k.failed_thrusters)
 
     mode = "box" if tc.in_box else "approach"
     mode = "backaway" if back else "detour" if mod.modified else "final" if final else mode
@@ -146,12 +148,13 @@ def _table2_stop(layout: ThrusterLayout, mass: float, config: GuidanceConfig) ->
 
 
 def _allocate(impulse_body: np.ndarray, errors: np.ndarray, rates: np.ndarray, mass: float, config: GuidanceConfig,
-              layout: ThrusterLayout) -> tuple[np.ndarray, np.ndarray, float]:
+              layout: ThrusterLayout, excluded: tuple[int, ...] = ()) -> tuple[np.ndarray, np.ndarray, float]:
     """(torque impulse asked for, durations, the fuel the translation alone would use) per ``config.allocation``.
 
     ``table2``: the attitude law's rate cap is one thruster's whole-interval rate change and its time constant the
     interval, and SELECT fires the nearest whole-interval set (:func:`.select.whole_interval_firing`); ``modern``:
-    the configured law and proportional pulses (:func:`.allocate.impulse_durations`). The translation-only fuel
+    the configured law and proportional pulses (:func:`.allocate.impulse_durations`), around the ``excluded``
+    (declared failed) thrusters; table2 ignores them (SELECT has no fault detection). The translation-only fuel
     (the same allocation with no torque asked) splits the cycle's fuel into translation and attitude.
     """
     inertia = chase_inertia_diag(mass)
@@ -163,8 +166,9 @@ def _allocate(impulse_body: np.ndarray, errors: np.ndarray, rates: np.ndarray, m
         trans_only = whole_interval_firing(impulse_body, np.zeros(3), layout, t, config.table2_torque_weight)
     else:
         torque = attitude_control(errors, rates, inertia, config)
-        durations = impulse_durations(impulse_body, torque, layout, config.max_pulse_s, config.min_pulse_s)
-        trans_only = impulse_durations(impulse_body, np.zeros(3), layout, config.max_pulse_s, config.min_pulse_s)
+        durations = impulse_durations(impulse_body, torque, layout, config.max_pulse_s, config.min_pulse_s, excluded)
+        trans_only = impulse_durations(impulse_body, np.zeros(3), layout, config.max_pulse_s, config.min_pulse_s,
+                                       excluded)
     return torque, durations, c.FUEL_PER_IMPULSE * float(layout.forces @ trans_only)
 
 
@@ -234,7 +238,8 @@ def acquire(k: Knowledge, config: GuidanceConfig, layout: ThrusterLayout, geomet
                                  geometry.camera_offset)
     rates = np.arctan2(np.sin(later - errors), np.cos(later - errors)) / dt
     tc = translation_control(k.chase_pos, k.chase_vel, goal, np.zeros(3), a_c, k.mass, rng, config, profile)
-    torque_impulse, durations, fuel_trans = _allocate(tc.impulse_body, errors, rates, k.mass, config, layout)
+    torque_impulse, durations, fuel_trans = _allocate(tc.impulse_body, errors, rates, k.mass, config, layout,
+                                                      k.failed_thrusters)
     status = GuidanceStatus(cycle=-1, t=float("nan"), mode="acquire", goal=goal, setgol_goal=goal,
                             goal_velocity=np.zeros(3), range_m=rng, rpy_errors=errors, rpy_error_rates=rates,
                             aid_lost_cycles=int(k.aid_lost_cycles), dv_body=tc.dv_body, torque_impulse=torque_impulse)

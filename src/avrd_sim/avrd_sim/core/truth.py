@@ -31,6 +31,11 @@ for ``stuck_on_duration_s`` whatever is commanded; both switch exactly at those 
 there, as at a commanded switch-off). ``thrust_bias`` scales the force and the fuel flow of every firing commanded
 from ``start_s`` on; ``imu_rate_bias_deg_s`` is added to the IMU's rate (:mod:`.imu`). The faults draw no random
 number, so every stream is the same as without them, and a section at its defaults runs the fault-free code.
+
+Accelerometers (issue 13 §3, ``accelerometer=True``): the thrust's specific force is integrated from one
+measurement epoch to the next as it is applied (per sub-step the body force turned by the mean of the sub-step's
+end attitudes, over the mean mass; Δv = Σ a h, Δp = Σ a h (t_b − t_mid)) and kept as ``epoch_increment`` (interval
+start, Δp, Δv) at each 4th flash, for :class:`avrd_sim.core.aux_sensors.Accelerometer`. Off, nothing is computed.
 """
 from __future__ import annotations
 
@@ -63,7 +68,8 @@ class TruthModel:
 
     def __init__(self, target: TargetConfig, chase: ChaseConfig, imu: ImuConfig, layout: ThrusterLayout,
                  geometry: Geometry, seed: int, step: float = c.FLASH_DT, time_limit: float = 600.0,
-                 docking_radius: float = c.DOCKING_RADIUS, faults: FaultsConfig | None = None) -> None:
+                 docking_radius: float = c.DOCKING_RADIUS, faults: FaultsConfig | None = None,
+                 accelerometer: bool = False) -> None:
         if not (math.isfinite(step) and step > 0.0):
             raise ValueError(f"TruthModel: step must be positive and finite, got {step!r}")
         if not (math.isfinite(time_limit) and time_limit > 0.0):
@@ -90,6 +96,7 @@ class TruthModel:
         self._thrust_factor = np.array(f.thrust_factors()) if any(v != 1.0 for v in f.thrust_factors()) else None
         self._fault_events = sorted({f.start_s, *(f.stuck_on_window() if f.stuck_on_thrusters else ())})
         self._imu_bias = np.radians(np.asarray(f.imu_rate_bias_deg_s, dtype=float)) if f.imu_faults() else None
+        self._accel_on = bool(accelerometer)
         self.reset()
 
     def reset(self) -> None:
@@ -124,6 +131,10 @@ class TruthModel:
         self._mdot = 0.0
         self._any_on = False
         self._next_change = -math.inf if self._thruster_faults else math.inf  # a stuck thruster may act at once
+        self._acc_sv = [0.0, 0.0, 0.0]  # Σ a h since the last epoch (accelerometer)
+        self._acc_sm = [0.0, 0.0, 0.0]  # Σ a h t_mid
+        self._acc_start: float | None = None
+        self.epoch_increment: tuple[float, np.ndarray, np.ndarray] | None = None
 
     # --- state at the API boundary ------------------------------------------------------------
     @property
@@ -165,6 +176,8 @@ class TruthModel:
             flashes.append(FlashTruth(index=k, lamp=lamp, chase=self.chase_truth(), target=self.target_truth()))
         bias = self._imu_bias if self._imu_bias is not None and self.faults.started(flashes[-1].chase.t) else None
         imu = imu_sample(flashes[-1].chase, self._imu_cfg, self._rng_imu, bias)
+        if self._accel_on:
+            self._take_increment(self._t)
         lens = self._lens
         self._advance_to(t0 + c.COMMAND_OFFSET)
         return CycleInput(cycle=self.cycle, t0=t0, flashes=flashes, imu=imu, lens=lens)
@@ -189,6 +202,26 @@ class TruthModel:
         self._next_change = -math.inf  # re-evaluate the thrust at the next sub-step
         self.cycle += 1
         self._advance_to(self._t + c.POST_COMMAND_DT)
+
+    def _take_increment(self, t_b: float) -> None:
+        """``epoch_increment`` for the interval ending at ``t_b`` (None at the first epoch); start the next."""
+        if self._acc_start is None:
+            self.epoch_increment = None
+        else:
+            sv = np.array(self._acc_sv)
+            self.epoch_increment = (self._acc_start, t_b * sv - np.array(self._acc_sm), sv)
+        self._acc_start = t_b
+        self._acc_sv = [0.0, 0.0, 0.0]
+        self._acc_sm = [0.0, 0.0, 0.0]
+
+    def _accumulate(self, y0: list[float], y1: list[float], t: float, h: float) -> None:
+        f_body = np.array(self._force)
+        a = 0.5 * (qt.dcm(np.array(y0[9:13])).T @ f_body + qt.dcm(np.array(y1[9:13])).T @ f_body)
+        a = a / (0.5 * (y0[ch.MASS] + y1[ch.MASS]))
+        t_mid = t + 0.5 * h
+        for i in range(3):
+            self._acc_sv[i] += float(a[i]) * h
+            self._acc_sm[i] += float(a[i]) * h * t_mid
 
     def advance(self, dt: float) -> None:
         """Propagate both bodies by ``dt`` s (ValueError when dt is negative or not finite)."""
@@ -250,6 +283,8 @@ class TruthModel:
             y[ch.STATE_SIZE:] = [v * nt for v in tq]
             if exhausted:
                 y[ch.MASS] = c.EMPTY_MASS
+            if self._accel_on and self._any_on:
+                self._accumulate(self._y, y, t, h)
             self._y = y
             self._t = t + h if t_end - (t + h) > _EPS_T else t_end
             kind = self._check()

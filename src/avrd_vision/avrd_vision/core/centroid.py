@@ -58,8 +58,9 @@ def _as_uint8(image: object) -> np.ndarray | None:
     return np.clip(np.rint(arr), 0, 255).astype(np.uint8)
 
 
-def _tophat(img: np.ndarray, k: int) -> np.ndarray:
-    """White top-hat of the frame, computed only where the frame is not flat.
+def _tophat(img: np.ndarray, k: int) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+    """White top-hat of the frame, computed only where the frame is not flat, and the box (x0, y0, x1, y1) outside
+    which it is 0.
 
     Exactly the full-frame ``cv2.morphologyEx(img, MORPH_TOPHAT, disc k)``: outside the bounding box of the pixels
     that differ from the (sampled) background level, the frame is constant, so its top-hat is 0 there and the
@@ -72,14 +73,32 @@ def _tophat(img: np.ndarray, k: int) -> np.ndarray:
     # OpenCV takes a Python scalar as src2 (a per-channel Scalar); its stubs accept only arrays
     points = cv2.findNonZero(cv2.absdiff(img, background))  # type: ignore[call-overload]
     if points is None:
-        return np.zeros_like(img)
+        return np.zeros_like(img), (0, 0, 0, 0)
     x, y, bw, bh = cv2.boundingRect(points)
     if bw * bh > 0.25 * h * w:  # most of the frame has structure: no saving to be had
-        return cv2.morphologyEx(img, cv2.MORPH_TOPHAT, _kernel(k))
+        return cv2.morphologyEx(img, cv2.MORPH_TOPHAT, _kernel(k)), (0, 0, w, h)
     x0, y0, x1, y1 = max(x - k, 0), max(y - k, 0), min(x + bw + k, w), min(y + bh + k, h)
     diff = np.zeros_like(img)
     diff[y0:y1, x0:x1] = cv2.morphologyEx(np.ascontiguousarray(img[y0:y1, x0:x1]), cv2.MORPH_TOPHAT, _kernel(k))
-    return diff
+    return diff, (x0, y0, x1, y1)
+
+
+def _candidates(diff: np.ndarray, box: tuple[int, int, int, int], thr: float) -> tuple[np.ndarray, int, int] | None:
+    """The thresholded frame ``diff > thr`` cut to the bounding box of its set pixels, with that box's origin
+    (col, row); None when no pixel is set.
+
+    Exactly ``cv2.threshold`` of the whole frame then ``findNonZero``/``boundingRect``: ``diff`` is 0 outside
+    ``box`` and, with ``thr`` ≥ 0, 0 never passes the threshold (OpenCV compares 8-bit pixels with ⌊thr⌋), so only
+    the box is thresholded (two fewer passes over the frame)."""
+    x0, y0, x1, y1 = box if thr >= 0.0 else (0, 0, diff.shape[1], diff.shape[0])
+    if x1 <= x0 or y1 <= y0:
+        return None
+    _, binary = cv2.threshold(diff[y0:y1, x0:x1], thr, 255, cv2.THRESH_BINARY)
+    points = cv2.findNonZero(binary)
+    if points is None:
+        return None
+    rx, ry, rw, rh = cv2.boundingRect(points)
+    return binary[ry : ry + rh, rx : rx + rw], x0 + rx, y0 + ry
 
 
 def find_centroid(image: np.ndarray | None, lamp: int, camera: Camera, config: VisionConfig) -> LampCentroid:
@@ -87,25 +106,27 @@ def find_centroid(image: np.ndarray | None, lamp: int, camera: Camera, config: V
     img = _as_uint8(image)
     if img is None:
         return LampCentroid(lamp, False, reason="empty image")
-    if np.count_nonzero(img >= 250) > 0.5 * img.size:
-        return LampCentroid(lamp, False, reason="all white")
-    if np.count_nonzero(img == 255) > config.max_saturated_px:  # before the top-hat hollows a big spot out
-        return LampCentroid(lamp, False, reason="saturated")
+    # no pixel at 250 or more (one pass for the maximum): neither count below can exceed its limit
+    if int(img.max()) >= 250 or config.max_saturated_px < 0:
+        if np.count_nonzero(img >= 250) > 0.5 * img.size:
+            return LampCentroid(lamp, False, reason="all white")
+        if np.count_nonzero(img == 255) > config.max_saturated_px:  # before the top-hat hollows a big spot out
+            return LampCentroid(lamp, False, reason="saturated")
 
     k = config.background_kernel_px
-    diff = _tophat(img, k)
+    diff, roi = _tophat(img, k)
     step = max(min(img.shape) // 32, 1)
     sample = diff[::step, ::step].astype(np.float32)
     med = float(np.median(sample))
     sigma = 1.4826 * float(np.median(np.abs(sample - med)))
     thr = max(config.threshold_dn, med + config.threshold_sigma * sigma)
-    _, binary = cv2.threshold(diff, min(thr, 254.0), 255, cv2.THRESH_BINARY)
-    points = cv2.findNonZero(binary)
-    if points is None:
+    found = _candidates(diff, roi, min(thr, 254.0))
+    if found is None:
         return LampCentroid(lamp, False, reason="no blob")
     # label only the bounding box of all candidate pixels: same components, far cheaper than the frame
-    rx, ry, rw, rh = cv2.boundingRect(points)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(binary[ry : ry + rh, rx : rx + rw], connectivity=8)
+    candidates, rx, ry = found
+    rw, rh = candidates.shape[1], candidates.shape[0]
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(candidates, connectivity=8)
     blobs = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= config.min_blob_area_px]
     if not blobs:
         return LampCentroid(lamp, False, reason="no blob")

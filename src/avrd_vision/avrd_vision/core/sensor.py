@@ -165,8 +165,9 @@ class CameraSensor:
             return np.zeros((n, 2))
         g = self.geometry
         lamp_px, centre_px = np.zeros((n, 2)), np.zeros((n, 2))
+        centre = g.lamps.mean(axis=0)
         for k, f in enumerate(flashes):
-            pts = np.vstack([g.lamps[f.lamp - 1], g.lamps.mean(axis=0)])
+            pts = np.vstack([g.lamps[f.lamp - 1], centre])
             u, v = project(lamps_in_camera(pts, f.chase.position, f.chase.attitude, f.target.attitude,
                                            g.camera_offset), cam.focal_m)
             col, row = cam.uv_to_pixel(u, v)

@@ -71,15 +71,30 @@ class VideoErrorModes:
         """(tracker px, sync px, scale) at ``range_m``: linear in log range between the calibration ranges (a size
         the fit put at zero stays a clean zero-to-value ramp), constant beyond the ends."""
         lr = np.log(np.clip(float(range_m), self.ranges_m[0], self.ranges_m[-1]))
-        x = np.log(np.asarray(self.ranges_m))
+        x = _log_ranges(tuple(self.ranges_m))
 
         def interp(values: tuple[float, ...]) -> float:
-            return float(np.interp(lr, x, np.asarray(values, dtype=float)))
+            return float(np.interp(lr, x, _as_array(tuple(values))))
 
         return interp(self.tracker_px), interp(self.sync_px), interp(self.scale)
 
     def to_json(self) -> dict:
         return {k: list(v) for k, v in asdict(self).items()}
+
+
+@lru_cache(maxsize=32)
+def _log_ranges(ranges_m: tuple[float, ...]) -> np.ndarray:
+    """log of the calibration ranges (computed once per calibration: ``at`` runs every cycle)."""
+    out = np.log(np.asarray(ranges_m))
+    out.flags.writeable = False
+    return out
+
+
+@lru_cache(maxsize=128)
+def _as_array(values: tuple[float, ...]) -> np.ndarray:
+    out = np.asarray(values, dtype=float)
+    out.flags.writeable = False
+    return out
 
 
 def save_modes(modes: VideoErrorModes, path: pathlib.Path = CALIBRATION_FILE, provenance: dict | None = None) -> None:

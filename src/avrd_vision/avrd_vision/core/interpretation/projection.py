@@ -52,6 +52,23 @@ def predict(
     return meas, r
 
 
+_HX: dict[bytes, np.ndarray] = {}
+
+
+def _lamp_cross_matrices(lamps: np.ndarray) -> np.ndarray:
+    """[h×] of every lamp, (n, 3, 3): the same for every call with one aid model (cached by its values)."""
+    key = np.ascontiguousarray(lamps, dtype=float).tobytes()
+    hx = _HX.get(key)
+    if hx is None:
+        hx = np.zeros((len(lamps), 3, 3))
+        hx[:, 0, 1], hx[:, 0, 2], hx[:, 1, 2] = -lamps[:, 2], lamps[:, 1], -lamps[:, 0]
+        hx[:, 1, 0], hx[:, 2, 0], hx[:, 2, 1] = lamps[:, 2], -lamps[:, 1], lamps[:, 0]
+        hx.flags.writeable = False
+        if len(_HX) < 64:
+            _HX[key] = hx
+    return hx
+
+
 def jacobian(r: np.ndarray, q_t: np.ndarray, a_c: np.ndarray, geometry: Geometry, focal_m: float) -> np.ndarray:
     """H of eq [35]: rows u₁..u₃ from eq [36], v₁..v₃ from eq [38]; columns (x₁, x₂, x₃, e₁, e₂, e₃).
 
@@ -61,9 +78,7 @@ def jacobian(r: np.ndarray, q_t: np.ndarray, a_c: np.ndarray, geometry: Geometry
     a_tt = dcm(q_t).T
     lamps = geometry.lamps
     # 2 A_tᵀ [h×] for every lamp at once: (3, 3, 3), then A_c [1 | 2 A_tᵀ [h×]] → (3 lamps, 3, 6)
-    hx = np.zeros((len(lamps), 3, 3))
-    hx[:, 0, 1], hx[:, 0, 2], hx[:, 1, 2] = -lamps[:, 2], lamps[:, 1], -lamps[:, 0]
-    hx[:, 1, 0], hx[:, 2, 0], hx[:, 2, 1] = lamps[:, 2], -lamps[:, 1], lamps[:, 0]
+    hx = _lamp_cross_matrices(lamps)
     block = np.concatenate([np.broadcast_to(a_c, (len(lamps), 3, 3)), a_c @ (2.0 * a_tt @ hx)], axis=2)
     r1, r2, r3 = r[:, 0], r[:, 1], r[:, 2]
     one, zero = np.ones_like(r1), np.zeros_like(r1)

@@ -45,8 +45,10 @@ def _distinct(starts: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndar
     """The starts with the copies removed (the three solvers mostly find the same exact solutions)."""
     out: list[tuple[np.ndarray, np.ndarray]] = []
     for pos, q in starts:
-        if not any(angle_between_deg(q, q0) < SAME_SOLUTION_DEG
-                   and np.linalg.norm(pos - p0) < 1e-4 * (1.0 + np.linalg.norm(p0)) for p0, q0 in out):
+        # the position test first: it is cheaper and mostly decides (the two tests are pure, so the order does not
+        # change the outcome)
+        if not any(np.linalg.norm(pos - p0) < 1e-4 * (1.0 + np.linalg.norm(p0))
+                   and angle_between_deg(q, q0) < SAME_SOLUTION_DEG for p0, q0 in out):
             out.append((pos, q))
     return out
 
