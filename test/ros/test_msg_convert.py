@@ -77,6 +77,20 @@ def test_the_pure_wire_is_exactly_what_a_message_round_trip_delivers():
     assert checked == 40
 
 
+def test_the_measured_aid_round_trips_and_defaults_to_the_docking_face_aid():
+    """NavMeasurement.aid (issue 13 §1): which docking aid was measured; 0, the docking-face aid, by default."""
+    from avrd_common.types import NavMeasurement
+    from avrd_common.wire import through_wire
+    from avrd_msgs.msg import NavMeasurement as NavMeasurementMsg
+    from avrd_ros import msg_convert as mc
+
+    assert NavMeasurementMsg().aid == 0
+    meas = NavMeasurement(cycle=3, t=1.5, valid=True, aid=4)
+    assert mc.measurement_from_msg(mc.measurement_to_msg(meas)).aid == 4
+    assert through_wire(meas).aid == 4
+    assert mc.measurement_from_msg(mc.measurement_to_msg(NavMeasurement(cycle=0, t=0.0, valid=False))).aid == 0
+
+
 def test_cycle_truth_and_command_round_trip():
     from avrd_bringup import scenario
     from avrd_bringup.assembly import build_stages

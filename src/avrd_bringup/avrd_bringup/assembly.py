@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from avrd_common.aids import resolve_aids
 from avrd_common.wiring import Wiring
 from avrd_estimation.core.attitude_filter import AttitudeFilterStage
 from avrd_estimation.core.position_filter import PositionFilterStage
@@ -48,12 +49,13 @@ def node_parameter(scenario: Scenario) -> dict:
 
 def build_stages(scenario: Scenario) -> Stages:
     sc = assemble(scenario)
+    aids = resolve_aids(sc.target.aid_set, sc.target.aids)
     wiring = Wiring.of(sc.as_dict())
     return Stages(
         wiring=wiring,
         sim=make_sim(sc.target, sc.chase, sc.imu, sc.run, sc.seed, faults=sc.faults, sensors=sc.sensors),
-        vision=make_vision(sc.vision, sc.run, sc.seed, faults=sc.faults),
+        vision=make_vision(sc.vision, sc.run, sc.seed, faults=sc.faults, aids=aids),
         position_filter=make_position_filter(sc.estimation),
         attitude_filter=make_attitude_filter(sc.estimation.attitude) if wiring.attitude_filter else None,
-        guidance=make_guidance(sc.guidance, sc.guidance_mode, sc.profile),
+        guidance=make_guidance(sc.guidance, sc.guidance_mode, sc.profile, aids),
     )

@@ -6,7 +6,9 @@ simulated, never in the flight software, which learns of a failure only through 
 * the docking aid and the camera (``avrd_vision.core.sensor.CameraSensor``): ``dead_lamps`` never light,
   ``dim_lamps_factor`` scales the lamps' brightness (the lamp signal the renderer draws, so a dim lamp is lost
   against the threshold far out and seen again closer in), ``frame_drop_probability`` loses single frames (the
-  flight software receives a black frame), ``camera_blackout_s`` loses every frame of a time window;
+  flight software receives a black frame), ``camera_blackout_s`` loses every frame of a time window; with several
+  docking aids (``target.aid_set``, avrd_common.aids) the lamp faults are on the docking-face aid (aid 0) only,
+  the camera faults on every frame;
 * the thrusters (``avrd_sim.core.truth.TruthModel``): ``stuck_off_thrusters`` never fire, ``stuck_on_thrusters``
   fire whatever is commanded for ``stuck_on_duration_s``, ``thrust_bias`` scales every firing's force (and its
   fuel flow: the valve opens wider or less);
@@ -43,11 +45,12 @@ class FaultsConfig:
         default=0.0, metadata={"min": 0.0, "doc": "sim time from which every fault below acts, s"})
     dead_lamps: tuple[int, ...] = field(
         default=(), metadata={"min": 1, "max": N_LAMPS,
-                              "doc": "lamps of the docking aid (1-3) that never light, e.g. [2]"})
+                              "doc": "lamps of the docking(-face) aid (1-3) that never light, e.g. [2]"})
     dim_lamps_factor: FloatOrLamps = field(
         default=1.0, metadata={"min": 0.0, "max": 1.0,
-                               "doc": "brightness of the lamps relative to nominal: one factor for all, or [l1, l2, "
-                                      "l3] (1: nominal; the auto-iris still acts on what it sees)"})
+                               "doc": "brightness of the (docking-face aid's) lamps relative to nominal: one "
+                                      "factor for all, or [l1, l2, l3] (1: nominal; the auto-iris still acts on what "
+                                      "it sees)"})
     frame_drop_probability: float = field(
         default=0.0, metadata={"min": 0.0, "max": 1.0,
                                "doc": "probability that a flash's frame is lost (the flight software gets a black "

@@ -23,7 +23,10 @@ back one by one (the side-by-side tables say what each buys):
   (quadratic gravity terms ~1e-10 m/s² at 300 m, the mass bookkeeping) is far below Q_r = 1e-8 m² and
   Q_v = 1e-9 (m/s)² per cycle;
 * ``sensors.rf.enabled``, ``sensors.accelerometer.enabled`` — the report's §III.B auxiliary RF range/direction
-  aid and precision accelerometers (issue 13 §2, §3; avrd_sim.core.aux_sensors), fused by the position filter.
+  aid and precision accelerometers (issue 13 §2, §3; avrd_sim.core.aux_sensors), fused by the position filter;
+* ``target.aid_set: ldef`` — the report's §III.B multiple docking aids (issue 13 §1; avrd_common.aids): seven aids,
+  the flight software commanding the one most squarely facing the camera each cycle (``single``: the docking-face
+  aid alone).
 """
 from __future__ import annotations
 
@@ -54,6 +57,7 @@ PROFILE_DEFAULTS: dict[str, dict[str, Any]] = {
         },
         "guidance": {"allocation": "modern"},
         "sensors": {"rf": {"enabled": True}, "accelerometer": {"enabled": True}},
+        "target": {"aid_set": "ldef"},
     },
 }
 PROFILES: tuple[str, ...] = tuple(PROFILE_DEFAULTS)

@@ -98,6 +98,7 @@ class NavMeasurement:
     centroids: list[LampCentroid] = field(default_factory=list)  # the 4 flashes
     imu: ImuSample | None = None  # the IMU sample used (A_c for the covariances)
     lens: Lens = "long"
+    aid: int = 0  # which docking aid was commanded and measured (avrd_common.aids; 0: the docking-face aid)
 
 
 @dataclass

@@ -70,7 +70,8 @@ def through_wire(x: T) -> T:
                               np.array(x.chase_position, dtype=float).reshape(3),
                               np.array(x.position_cov, dtype=float).reshape(3, 3),
                               np.array(x.target_attitude, dtype=float).reshape(4),
-                              np.array(x.attitude_cov, dtype=float).reshape(4, 4), [], _imu(imu), x.lens)
+                              np.array(x.attitude_cov, dtype=float).reshape(4, 4), [], _imu(imu), x.lens,
+                              int(x.aid))
     if isinstance(x, (PositionEstimate, AttitudeEstimate)):
         return dataclasses.replace(x, t=wire_time(x.t), state=np.array(x.state, dtype=float),  # type: ignore
                                    cov=np.array(x.cov, dtype=float), nis=float(x.nis),

@@ -11,6 +11,7 @@ from typing import Any
 from rclpy.node import Node
 
 from avrd_common import topics as tp
+from avrd_common.aids import aids_of
 from avrd_common.cycle_gate import CycleGate
 from avrd_common.types import GuidanceInput
 from avrd_common.wiring import Wiring
@@ -40,7 +41,7 @@ class GuidanceNode(Node):
     def __init__(self, scenario: dict[str, Any], context=None) -> None:
         super().__init__(tp.GUIDANCE, context=context, **node_options(scenario))
         self.guidance = make_guidance(section(scenario, "guidance", GuidanceConfig), scenario["guidance_mode"],
-                                      scenario["profile"])
+                                      scenario["profile"], aids_of(scenario["target"]))
         q = LOCKSTEP_QOS
         self.pub_cmd = self.create_publisher(ThrusterCommand, tp.THRUSTER_COMMAND, q)
         self.pub_status = self.create_publisher(GuidanceStatus, tp.GUIDANCE_STATUS, q)

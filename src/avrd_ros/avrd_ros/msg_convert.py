@@ -180,6 +180,7 @@ def measurement_to_msg(meas: ty.NavMeasurement) -> am.NavMeasurement:
         attitude_covariance=_flat(meas.attitude_cov, 16),
         imu=imu_to_msg(imu),
         lens=meas.lens,
+        aid=int(meas.aid),
     )
 
 
@@ -195,6 +196,7 @@ def measurement_from_msg(m: am.NavMeasurement) -> ty.NavMeasurement:
         attitude_cov=np.array(m.attitude_covariance).reshape(4, 4),
         imu=imu_from_msg(m.imu),
         lens=m.lens,  # type: ignore[arg-type]
+        aid=int(m.aid),
     )
 
 

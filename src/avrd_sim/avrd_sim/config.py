@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Literal, Union
 
 from avrd_common import constants as c
+from avrd_common.aids import AID_SETS, AidSetName, AidSpec
 from avrd_common.geometry import ThrusterLayout, thruster_layout
 from avrd_common.schema import ConfigError
 
@@ -33,6 +34,12 @@ class TargetConfig:
     )
     tumble_rate_deg_h: float = field(default=1000.0, metadata={"min": 0.0, "doc": "tumble rate, deg/h"})
     inertia_diag: Vec3 = field(default=c.TARGET_INERTIA_DIAG, metadata={"min": 1e-9, "doc": "kg·m² (ININV⁻¹)"})
+    aid_set: AidSetName = field(default="single", metadata={
+        "doc": f"docking aids on the target (avrd_common.aids): {' | '.join(AID_SETS)} (single: the docking-face "
+               "aid only; ldef: 7 aids, both end faces and round the side; the modern profile's)"})
+    aids: tuple[AidSpec, ...] = field(default=(), metadata={
+        "doc": "explicit aids (each centre_m, normal, up, pattern), replacing aid_set when not empty; aid 0 is the "
+               "one the lamp faults hit"})
 
     def validate(self, path: str) -> None:
         if not isinstance(self.tumble_axis, str) and sum(v * v for v in self.tumble_axis) == 0.0:

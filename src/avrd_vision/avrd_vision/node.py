@@ -15,6 +15,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, CompressedImage
 
 from avrd_common import topics as tp
+from avrd_common.aids import aids_of
 from avrd_common.cycle_gate import CycleGate
 from avrd_common.faults import FaultsConfig
 from avrd_common.run_config import RunConfig
@@ -33,7 +34,8 @@ class VisionNode(Node):
     def __init__(self, scenario: dict[str, Any], context=None) -> None:
         super().__init__(tp.VISION, context=context, **node_options(scenario))
         self.stage = make_vision(section(scenario, "vision", VisionConfig), section(scenario, "run", RunConfig),
-                                 int(scenario["seed"]), faults=section(scenario, "faults", FaultsConfig))
+                                 int(scenario["seed"]), faults=section(scenario, "faults", FaultsConfig),
+                                 aids=aids_of(scenario["target"]))
         q = LOCKSTEP_QOS
         self.pub_meas = self.create_publisher(NavMeasurement, tp.MEASUREMENT, q)
         self.pub_centroids = self.create_publisher(LampCentroids, tp.CENTROIDS, q)

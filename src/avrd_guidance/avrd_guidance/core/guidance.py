@@ -32,6 +32,10 @@ Choices (seed unclear, documented):
   safe standoff, point the camera at the target) and says why in ``hold_reason``.
 * Blind cycles: the count of consecutive cycles whose measurement is invalid (held cycles included) goes to
   THRUST's blind back-away (:func:`avrd_guidance.core.conlaw.aid_loss_backaway`).
+* Several docking aids (issue 13 §1): guidance plans in the target frame, so any valid measurement, whichever aid
+  it names, counts as seeing the target (the blind count, acquisition, the approach); nothing waits for the
+  docking-face aid. The one law tied to an aid's lamps, centring the pattern in the image (phase 2, and ``table2``
+  far out), centres the aid of the last valid measurement (``NavMeasurement.aid``), not the docking face's.
 * Lens: "long" beyond 15 m of estimated range (DOCK), "short" inside.
 * Thruster faults (a project addition; the report has none): with ``fault_detection`` and the ``modern``
   allocation, every fresh IMU sample and every issued command go to :class:`.thruster_fdi.ThrusterFdi`, which
@@ -92,13 +96,16 @@ def _pd(cov: object, n: int) -> np.ndarray | None:
 class PaperGuidance:
     """The report's guidance for one profile; one :meth:`step` per decision cycle."""
 
-    def __init__(self, config: GuidanceConfig, profile: Literal["phase3", "phase2"], geometry: Geometry) -> None:
+    def __init__(self, config: GuidanceConfig, profile: Literal["phase3", "phase2"], geometry: Geometry,
+                 aids: tuple[Geometry, ...] | None = None) -> None:
+        """``aids``: each docking aid's geometry (None: ``geometry``'s own, the docking-face aid alone)."""
         if profile not in ("phase3", "phase2"):
             raise ValueError(f"profile must be 'phase3' or 'phase2', got {profile!r}")
         self.config = config
         self.profile = profile
         self.layout: ThrusterLayout = config.vehicle.layout()
         self.geometry = geometry
+        self.aids = aids if aids else (geometry,)
         self._inv_i_t = 1.0 / np.asarray(config.target_inertia_diag, dtype=float)
         self._fdi = ThrusterFdi(self.layout) if config.fault_detection and config.allocation == "modern" else None
         self.reset()
@@ -109,6 +116,7 @@ class PaperGuidance:
         self._raw_q_t: np.ndarray | None = None
         self._last: ThrusterCommand | None = None
         self._aid_lost = 0  # consecutive cycles without a valid measurement
+        self._aid = 0  # the aid of the last valid measurement (the one the centring law centres)
         if self._fdi is not None:
             self._fdi.reset()
 
@@ -162,6 +170,9 @@ class PaperGuidance:
         cycle = int(meas.cycle)
         t_cmd = meas.t - c.MEASUREMENT_OFFSET + c.COMMAND_OFFSET
         self._aid_lost = 0 if meas.valid else self._aid_lost + 1
+        if meas.valid and 0 <= int(meas.aid) < len(self.aids):
+            self._aid = int(meas.aid)
+        geo = self.aids[self._aid]  # the docking-face aid's is self.geometry itself
         if self._fdi is not None:  # the rate change since the last epoch against the commands fired in between
             self._fdi.observe(meas.imu, self.mass)
         state = _finite_array(pos.state, (6,))
@@ -200,7 +211,7 @@ class PaperGuidance:
         if isinstance(tgt, str):  # the target's attitude is not known (well enough): acquisition, never a guess
             know = Knowledge(x_cmd, v_cmd, q_c, w_c, self.mass, qt.IDENTITY, np.zeros(3), np.zeros(3), p_cmd,
                              self._aid_lost, self._failed())
-            durations, status = acquire(know, self.config, self.layout, self.geometry, self.profile)
+            durations, status = acquire(know, self.config, self.layout, geo, self.profile)
             status.hold_reason = tgt
             return self._command(cycle, t_cmd, durations, status, meas, x_cmd)
         q_t, l_t, t_att = tgt
@@ -218,12 +229,12 @@ class PaperGuidance:
         if centre:
             x_img = _finite_array(meas.chase_position, (3,)) if meas.valid else None
             errors = aid_centering_errors(x_cmd if x_img is None else x_img, a_c, qt.dcm(q_t_cmd),
-                                          self.geometry.lamps, self.geometry.camera_offset)
+                                          geo.lamps, geo.camera_offset)
 
         know = Knowledge(x_cmd, v_cmd, q_c, w_c, self.mass, q_t_cmd, l_t, w_t, p_cmd, self._aid_lost,
                          self._failed())
         durations, status = plan(
-            know, self.config, self.layout, self.geometry, self.profile, self.profile == "phase3", errors
+            know, self.config, self.layout, geo, self.profile, self.profile == "phase3", errors
         )
         return self._command(cycle, t_cmd, durations, status, meas, x_cmd)
 

@@ -18,3 +18,4 @@ class Frames:
     imu: ImuSample | None
     images: list[np.ndarray] = field(default_factory=list)  # (H, W) uint8, in FLASH_SEQUENCE order
     fault: str = ""  # the cycle could not be imaged at all (bad truth input), and why
+    aid: int = 0  # the docking aid the flight software commanded to flash (avrd_common.aids; 0: the docking face's)

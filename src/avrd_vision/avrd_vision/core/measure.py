@@ -16,6 +16,18 @@ The choice among pose solutions uses the filters' estimates of the previous cycl
 (:mod:`avrd_vision.prior`: attitude and position, each with its covariance and this measurement's R), and,
 without them, the last valid measurement's attitude.
 
+**Several aids** (issue 13 §1, :mod:`avrd_common.aids`): before the flashes, :meth:`PoseMeasurer.select_aid` commands
+one aid to flash: the one most squarely facing the camera (its normal against the direction to the chase) by the
+filters' prediction of this epoch (or, without a valid attitude estimate, the last valid measurement's attitude),
+among those inside the visible cone, preferring an aid predicted inside the camera's field (the last IMU attitude,
+the commanded lens: guidance points the camera at the docking port, so close in a side aid leaves the 10° field);
+an aid whose last try failed within ``AID_RETRY_CYCLES`` cycles ranks below every other aid within the visible cone
+(a dead lamp, a grazing view: the next best is tried); without any prior it keeps an aid that measured and
+otherwise takes the next one, in turn. The pose is solved against that aid's lamps, which are in target body
+coordinates, so the solution is the target's attitude and the chase's position as always, and R is that aid's (its
+own geometry; the range to that aid's centre: the docking-face aid keeps the report's range to the target centre).
+With one aid nothing of this runs.
+
 Any of the four flashes without a valid centroid makes the measurement invalid (the filters dead-reckon, as
 after FLASH returns VALID = false); so does a failed interpretation. The last valid attitude, or the prior
 offered with :meth:`PoseMeasurer.set_attitude_prior`, chooses among the 3-point pose solutions.
@@ -29,12 +41,13 @@ import numpy as np
 from avrd_common.constants import FLASH_SEQUENCE, MEASUREMENT_OFFSET
 from avrd_common.geometry import Geometry
 from avrd_common.noise_models import NoiseCurves, noise_model
+from avrd_common.quaternion import dcm, integrate_body_rate
 from avrd_common.rigid_body import body_rate
-from avrd_common.types import AttitudeEstimate, LampCentroid, NavMeasurement, PositionEstimate
+from avrd_common.types import AttitudeEstimate, ImuSample, LampCentroid, NavMeasurement, PositionEstimate
 
 from ..config import VisionConfig
 from ..prior import predicted_attitude, predicted_position
-from .camera import Camera, make_camera
+from .camera import Camera, lamps_in_camera, make_camera, project
 from .centroid import compensate_motion, find_centroid
 from .frames import Frames
 from .interpretation import Interpretation, PosePrior, interpret, interpret_closed_form
@@ -49,6 +62,11 @@ def _finite(*arrays: object) -> bool:
         return False
 
 
+AID_RETRY_CYCLES = 8
+"""(choice) An aid whose measurement failed is tried again only after this many cycles while another visible aid
+can be tried (≈ 10 s: a dead lamp costs one cycle in eight, a short occlusion little)."""
+
+
 def invalid_lamp_reason(flash: int, c: LampCentroid) -> str:
     """Why a measurement is invalid when the centroid of ``flash`` is."""
     return f"lamp {c.lamp} (flash {flash}) invalid: {c.reason}"
@@ -57,9 +75,11 @@ def invalid_lamp_reason(flash: int, c: LampCentroid) -> str:
 class PoseMeasurer:
     """Centroids, interpretation and covariances for one cycle's frames (flight software, no truth)."""
 
-    def __init__(self, config: VisionConfig, geometry: Geometry) -> None:
+    def __init__(self, config: VisionConfig, geometry: Geometry, aids: tuple[Geometry, ...] | None = None) -> None:
+        """``aids``: the geometry of each docking aid (None: ``geometry``'s own, the single docking-face aid)."""
         self.config = config
         self.geometry = geometry
+        self.aids = aids if aids else (geometry,)
         self._cameras: dict[str, Camera] = {lens: make_camera(config, lens) for lens in ("long", "short")}
         name = config.sensor_model if config.reported_noise == "sensor" else config.reported_noise
         self.geometric = name == "geometric"
@@ -76,6 +96,41 @@ class PoseMeasurer:
     def reset(self) -> None:
         self._prior: tuple[float, np.ndarray] | None = None
         self._estimates: tuple[AttitudeEstimate | None, PositionEstimate | None] = (None, None)
+        self._failed_at: dict[int, int] = {}  # aid → cycle of its last failed measurement
+        self._last_position: np.ndarray | None = None  # the last valid measurement's chase position
+        self._last_imu: ImuSample | None = None  # the last cycle's IMU sample (where the camera will look)
+        self._last_attitude: tuple[float, np.ndarray] | None = None  # (epoch, target attitude) of the last valid one
+        self._last_valid = False  # was the last measurement valid (its aid then stays while there is no prior)
+        self._robin = -1  # the aid of the last measurement (taking turns without a prior)
+
+    def select_aid(self, cycle: int, t: float, lens: str = "long") -> int:
+        """The aid to command for the cycle whose epoch is ``t``, taken with ``lens`` (the lens guidance commanded;
+        module docstring; 0 when there is only one)."""
+        n = len(self.aids)
+        if n == 1:
+            return 0
+        att_est, pos_est = self._estimates
+        att = predicted_attitude(att_est, t, self.config.target_inertia_diag)
+        q = att[0] if att is not None else None
+        last = self._last_attitude
+        if q is None and last is not None and abs(t - last[0]) <= self.config.prior_max_age_s:
+            q = last[1]
+        x = None
+        if pos_est is not None and pos_est.valid and _finite(pos_est.state):
+            pos = predicted_position(pos_est, t, max_sigma_m=float("inf"))
+            x = pos[0] if pos is not None else None
+        if x is None:
+            x = self._last_position
+        if q is None or x is None:  # no prior: stay on an aid that measures, else take the next one
+            if not self._last_valid:
+                self._robin = (self._robin + 1) % n
+            return self._robin
+        view = None
+        imu = self._last_imu
+        if imu is not None and _finite(imu.attitude, imu.rate_body, imu.t) and np.isfinite(t):
+            q_c = integrate_body_rate(imu.attitude, imu.rate_body, max(t - float(imu.t), 0.0))
+            view = (q_c, self._cameras[lens if lens in self._cameras else "long"])
+        return choose_aid(self.aids, q, x, int(cycle), self._failed_at, view)
 
     def set_estimates(self, attitude: AttitudeEstimate | None, position: PositionEstimate | None) -> None:
         """The filters' estimates of the previous cycle, carried to the next epoch as the statistical prior."""
@@ -135,8 +190,26 @@ class PoseMeasurer:
         return q if abs(t - t_prior) <= self.config.prior_max_age_s else None
 
     def step(self, frames: Frames) -> NavMeasurement:
+        """The measurement of ``frames`` (of the aid ``frames.aid``), remembering for :meth:`select_aid` whether
+        that aid could be measured."""
+        meas = self._measure(frames)
+        if len(self.aids) > 1:
+            if frames.imu is not None:
+                self._last_imu = frames.imu
+            self._last_valid, self._robin = bool(meas.valid), int(meas.aid)
+            if meas.valid:
+                self._failed_at.pop(meas.aid, None)
+                self._last_position = np.asarray(meas.chase_position, dtype=float).copy()
+                self._last_attitude = (float(meas.t), np.asarray(meas.target_attitude, dtype=float).copy())
+            else:
+                self._failed_at[meas.aid] = int(frames.cycle)
+        return meas
+
+    def _measure(self, frames: Frames) -> NavMeasurement:
         t_epoch = frames.t0 + MEASUREMENT_OFFSET if _finite(frames.t0) else float("nan")
-        meas = NavMeasurement(cycle=frames.cycle, t=t_epoch, valid=False, imu=frames.imu, lens=frames.lens)
+        aid = int(frames.aid) if 0 <= int(frames.aid) < len(self.aids) else 0
+        g = self.aids[aid]
+        meas = NavMeasurement(cycle=frames.cycle, t=t_epoch, valid=False, imu=frames.imu, lens=frames.lens, aid=aid)
         if frames.fault:
             meas.reason = frames.fault
             return meas
@@ -154,9 +227,9 @@ class PoseMeasurer:
         def solve(uv: np.ndarray) -> Interpretation:
             assert frames.imu is not None
             if self.config.interpretation == "closed_form":
-                return interpret_closed_form(uv, frames.imu.attitude, self.geometry, cam.focal_m, cam.pixel_m,
+                return interpret_closed_form(uv, frames.imu.attitude, g, cam.focal_m, cam.pixel_m,
                                              self._prior_at(t_epoch), self.config.ambiguity_margin_deg)
-            return interpret(uv, frames.imu.attitude, self.geometry, cam.focal_m, cam.pixel_m,
+            return interpret(uv, frames.imu.attitude, g, cam.focal_m, cam.pixel_m,
                              self.config.mprove_passes, self.config.mprove_max_passes, self.config.newton_tol_px,
                              self._prior_at(t_epoch), self.config.ambiguity_margin_deg, prior=prior)
 
@@ -166,13 +239,15 @@ class PoseMeasurer:
         if res.valid and motion is not None and self.config.motion_compensation:
             assert res.chase_position is not None and res.target_attitude is not None
             shifts = image_shifts(res.chase_position, res.target_attitude, frames.imu.attitude,
-                                  frames.imu.rate_body, motion[0], motion[1], self.geometry, cam.focal_m)
+                                  frames.imu.rate_body, motion[0], motion[1], g, cam.focal_m)
             res = solve(compensate_predicted(uv, shifts))
         if not res.valid:
             meas.reason = res.reason
             return meas
         assert res.chase_position is not None and res.target_attitude is not None
         rng_m = self._noise_range(res.chase_position, t_epoch)
+        if aid != 0:  # the range to this aid (the docking-face aid keeps the report's range to the target centre)
+            rng_m = aid_range(rng_m, res.chase_position, res.target_attitude, g)
         meas.valid = True
         meas.chase_position = res.chase_position
         meas.target_attitude = res.target_attitude
@@ -181,10 +256,67 @@ class PoseMeasurer:
         if self.geometric:
             centroid = self.noise.centroid(frames.lens)
             assert centroid is not None  # checked at construction
-            cov = pose_covariance(res.chase_position, res.target_attitude, frames.imu.attitude, self.geometry,
+            cov = pose_covariance(res.chase_position, res.target_attitude, frames.imu.attitude, g,
                                   cam.focal_m, cam.pixel_m, centroid.at(rng_m),
                                   np.radians(self.config.imu_attitude_sigma_deg))
             if cov is not None:
                 meas.position_cov, meas.attitude_cov = cov
         self._prior = (t_epoch, res.target_attitude.copy())
         return meas
+
+
+def facing_cosines(aids: tuple[Geometry, ...], q_t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Per aid: the cosine between its normal and the direction from its lamps' centre to the chase at ``x``
+    (primary), the target at attitude ``q_t`` (1: head-on)."""
+    chase_t = dcm(q_t) @ np.asarray(x, dtype=float)
+    out = np.empty(len(aids))
+    for i, g in enumerate(aids):
+        d = chase_t - g.lamps.mean(axis=0)
+        n = g.aid_normal / np.linalg.norm(g.aid_normal)
+        out[i] = float(n @ d) / max(float(np.linalg.norm(d)), 1e-9)
+    return out
+
+
+FIELD_MARGIN = 0.8
+"""An aid counts as in the field when its lamps are predicted inside this fraction of the half-field (the prior's
+pointing and the chase's turn over a cycle are not exact)."""
+
+
+def in_field(aids: tuple[Geometry, ...], q_t: np.ndarray, x: np.ndarray, q_c: np.ndarray, cam: Camera) -> np.ndarray:
+    """Per aid: are its three lamps predicted in front of the camera and inside ``FIELD_MARGIN`` of its field, the
+    chase at ``x`` with attitude ``q_c``, the target at ``q_t``?"""
+    half_u = FIELD_MARGIN * 0.5 * cam.width_px * cam.pitch_x_m
+    half_v = FIELD_MARGIN * 0.5 * cam.height_px * cam.pitch_y_m
+    out = np.zeros(len(aids), dtype=bool)
+    for i, g in enumerate(aids):
+        r = lamps_in_camera(g.lamps, x, q_c, q_t, g.camera_offset)
+        if np.all(r[:, 0] > 0.0):
+            u, v = project(r, cam.focal_m)
+            out[i] = bool(np.all(np.abs(u) < half_u) and np.all(np.abs(v) < half_v))
+    return out
+
+
+def choose_aid(aids: tuple[Geometry, ...], q_t: np.ndarray, x: np.ndarray, cycle: int,
+               failed_at: dict[int, int], view: tuple[np.ndarray, Camera] | None = None) -> int:
+    """The aid most squarely facing the chase: first the aids inside the visible cone, then (``view`` = the chase's
+    predicted attitude and the camera of the commanded lens) those predicted inside the camera's field, then those
+    that did not fail within ``AID_RETRY_CYCLES``, then the most squarely facing (the cosine to 0.01: aids within a
+    few degrees of each other, such as the two on the docking face, tie); ties go to the lower id (the docking-face
+    aid first)."""
+    cos = facing_cosines(aids, q_t, x)
+    cos_lim = np.cos(np.radians(aids[0].aid_half_angle_deg))
+    seen = in_field(aids, q_t, x, view[0], view[1]) if view is not None else np.ones(len(aids), dtype=bool)
+
+    def key(i: int) -> tuple[bool, bool, bool, float, int]:
+        recent = i in failed_at and cycle - failed_at[i] <= AID_RETRY_CYCLES
+        return (bool(cos[i] < cos_lim), not bool(seen[i]), recent, -round(float(cos[i]), 2), i)
+
+    return min(range(len(aids)), key=key)
+
+
+def aid_range(centre_range: float, chase_position: np.ndarray, target_attitude: np.ndarray, g: Geometry) -> float:
+    """The range to aid ``g``'s lamps' centre: ``centre_range`` (the range to the target centre R is otherwise
+    evaluated at) corrected by the aid's offset as the measured pose places it."""
+    x = np.asarray(chase_position, dtype=float)
+    to_aid = float(np.linalg.norm(g.lamps.mean(axis=0) @ dcm(target_attitude) - x))
+    return max(centre_range + to_aid - float(np.linalg.norm(x)), 1e-3)

@@ -7,6 +7,9 @@ interprets them. The stage also
 * takes the filters' estimates of the previous cycle as the pose prior, once they mean something
   (:mod:`avrd_vision.prior`);
 * keeps the 4th flash's frame every ``image_every_cycles`` cycles, for the bag;
+* commands, with several docking aids, the one aid the flight software chose to flash this cycle
+  (:meth:`~.measure.PoseMeasurer.select_aid`, from the prior; the camera model renders only that aid's lamps, the
+  measurement names it: ``NavMeasurement.aid``);
 * copies the sensor's notes (why a lamp was not drawn) into the reasons of the invalid centroids, for the
   reader: the flight software's decisions never depend on them.
 
@@ -14,6 +17,8 @@ interprets them. The stage also
 """
 from __future__ import annotations
 
+from avrd_common.aids import AidSpec, aid_geometries
+from avrd_common.constants import MEASUREMENT_OFFSET
 from avrd_common.faults import FaultsConfig
 from avrd_common.geometry import Geometry
 from avrd_common.types import NavMeasurement, VisionInput, VisionOutput
@@ -30,11 +35,15 @@ class VisionStage:
     """Camera, lamp centroids and image interpretation for each cycle (the vision node's core)."""
 
     def __init__(self, config: VisionConfig, geometry: Geometry, seed: int, image_every_cycles: int = 0,
-                 video_modes: VideoErrorModes | None = None, faults: FaultsConfig | None = None) -> None:
-        """``faults``: the scenario's faults section, for the camera sensor model (None: none)."""
+                 video_modes: VideoErrorModes | None = None, faults: FaultsConfig | None = None,
+                 aids: tuple[AidSpec, ...] = ()) -> None:
+        """``faults``: the scenario's faults section, for the camera sensor model (None: none); ``aids``: the docking
+        aids on the target (empty: the single docking-face aid of ``geometry``). Both the target (sensor side) and
+        the flight software know the aids' layout: it is the cooperative target's design."""
         self.config = config
-        self.sensor = CameraSensor(config, geometry, seed, video_modes, faults)
-        self.measurer = PoseMeasurer(config, geometry)
+        geometries = aid_geometries(geometry, aids) if aids else (geometry,)
+        self.sensor = CameraSensor(config, geometry, seed, video_modes, faults, aids=geometries)
+        self.measurer = PoseMeasurer(config, geometry, aids=geometries)
         self.image_every_cycles = int(image_every_cycles)
 
     def reset(self) -> None:
@@ -53,7 +62,10 @@ class VisionStage:
             self.measurer.set_attitude_prior(inputs.prior.t, prior_from_estimate(inputs.prior))
         self.measurer.set_estimates(inputs.prior, inputs.position_prior)
         keep = self.wants_image(inputs.cycle.cycle)
-        frames, notes = self.sensor.step(inputs.cycle)
+        # the flight software commands one aid to flash (always aid 0 with a single aid)
+        aid = self.measurer.select_aid(inputs.cycle.cycle, float(inputs.cycle.t0) + MEASUREMENT_OFFSET,
+                                       inputs.cycle.lens)
+        frames, notes = self.sensor.step(inputs.cycle, aid)
         meas = self.measurer.step(frames)
         annotate(meas, notes)
         image = frames.images[-1] if keep and frames.images else None

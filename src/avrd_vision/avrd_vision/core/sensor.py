@@ -11,6 +11,10 @@ With ``sensor_model: paper`` the lamp images are drawn where the 1984 video chai
 the camera's displaced mount, plus the tracker, sync and scale errors of :mod:`.video_errors`, calibrated to
 Table IV-1.
 
+Several aids (issue 13 §1, :mod:`avrd_common.aids`): the target lights only the aid the flight software commanded
+(``step``'s ``aid``), so only that aid's lamps are drawn. The lamp faults are on the docking-face aid (aid 0); the
+camera's faults hit every aid.
+
 Faults of the aid and the camera (the ``faults`` section, :mod:`avrd_common.faults`, from ``faults.start_s`` on): a
 dead lamp is rendered with no signal and a dim one with its signal scaled (both through the renderer's exposure
 argument, so the auto-iris sees what the camera saw); a lost frame (``frame_drop_probability``, or inside
@@ -73,14 +77,17 @@ class CameraSensor:
     """Render one cycle's four flash frames from the truth (the sensor model of the vision stage)."""
 
     def __init__(self, config: VisionConfig, geometry: Geometry, seed: int,
-                 video_modes: VideoErrorModes | None = None, faults: FaultsConfig | None = None) -> None:
+                 video_modes: VideoErrorModes | None = None, faults: FaultsConfig | None = None,
+                 aids: tuple[Geometry, ...] | None = None) -> None:
         """``video_modes``: the paper model's error sizes (default: the committed calibration); ``faults``: the
-        scenario's faults section (None: none)."""
+        scenario's faults section (None: none); ``aids``: the geometry of each docking aid (None: ``geometry``'s
+        own, the single docking-face aid)."""
         self.config = config
         self.faults = faults if faults is not None else NO_FAULTS
         self._camera_faults = self.faults.camera_faults()
         self._lamp_factors = self.faults.lamp_factors()
         self.geometry = geometry
+        self.aids = aids if aids else (geometry,)
         self._seed = int(seed)
         self._cameras: dict[str, Camera] = {lens: make_camera(config, lens) for lens in ("long", "short")}
         self._broadcast_pixel_m = make_camera(dataclasses.replace(config, camera="broadcast"), "long").pixel_m
@@ -99,12 +106,14 @@ class CameraSensor:
         """The camera model for a lens (``long``/``short``)."""
         return self._cameras[lens]
 
-    def step(self, cycle: CycleInput) -> tuple[Frames, list[str]]:
-        """The frames of ``cycle`` and, per flash, why its lamp was not drawn ('' if it was: truth, for the reader
-        only); the auto-iris then adjusts to the four frames it saw."""
+    def step(self, cycle: CycleInput, aid: int = 0) -> tuple[Frames, list[str]]:
+        """The frames of ``cycle`` with aid ``aid`` flashing (the one the flight software commanded) and, per
+        flash, why its lamp was not drawn ('' if it was: truth, for the reader only); the auto-iris then adjusts to
+        the four frames it saw."""
         lens = cycle.lens if cycle.lens in ("long", "short") else "long"
         t0 = float(cycle.t0) if _finite(cycle.t0) else float("nan")
-        frames = Frames(cycle=cycle.cycle, t0=t0, lens=lens, imu=cycle.imu)  # type: ignore[arg-type]
+        aid = int(aid) if 0 <= int(aid) < len(self.aids) else 0
+        frames = Frames(cycle=cycle.cycle, t0=t0, lens=lens, imu=cycle.imu, aid=aid)  # type: ignore[arg-type]
         why = check_cycle(cycle)
         notes: list[str] = []
         if why:
@@ -112,12 +121,13 @@ class CameraSensor:
             return frames, notes
         cam = self._cameras[lens]
         texture = self._texture if self.config.clutter else None  # both lenses share the sensor
+        g = self.aids[aid]
         flashes = self._displaced(cycle)
-        offsets = self._video_offsets(flashes, cam)
+        offsets = self._video_offsets(flashes, cam, g)
         if self._camera_faults:
-            return self._faulty_step(frames, flashes, offsets, cam, texture)
+            return self._faulty_step(frames, flashes, offsets, cam, texture, g, aid == 0)
         for k, flash in enumerate(flashes):
-            image, info = render_flash(flash, self.config, cam, self.geometry, self._rng, texture,
+            image, info = render_flash(flash, self.config, cam, g, self._rng, texture,
                                        exposure=self.exposure.gain, offset_px=offsets[k])
             frames.images.append(image)
             notes.append(info.reason)
@@ -125,15 +135,16 @@ class CameraSensor:
         return frames, notes
 
     def _faulty_step(self, frames: Frames, flashes: list[FlashTruth], offsets: np.ndarray, cam: Camera,
-                     texture: np.ndarray | None) -> tuple[Frames, list[str]]:
-        """:meth:`step` with the faults of the aid and the camera (see the module docstring)."""
+                     texture: np.ndarray | None, g: Geometry, lamp_faults: bool) -> tuple[Frames, list[str]]:
+        """:meth:`step` with the faults of the aid (``lamp_faults``: the docking-face aid is flashing) and the
+        camera (see the module docstring)."""
         f = self.faults
         drops = self._rng_fault.random(len(flashes)) < f.frame_drop_probability  # 4 draws a cycle, always
         notes: list[str] = []
         for k, flash in enumerate(flashes):
             t = float(flash.chase.t)
-            factor = self._lamp_factors[flash.lamp - 1] if f.started(t) else 1.0
-            image, info = render_flash(flash, self.config, cam, self.geometry, self._rng, texture,
+            factor = self._lamp_factors[flash.lamp - 1] if lamp_faults and f.started(t) else 1.0
+            image, info = render_flash(flash, self.config, cam, g, self._rng, texture,
                                        exposure=self.exposure.gain * factor, offset_px=offsets[k])
             note = info.reason
             lost = "camera blackout" if f.blacked_out(t) else ("frame lost" if drops[k] and f.started(t) else "")
@@ -158,12 +169,11 @@ class CameraSensor:
             f.chase, position=np.asarray(f.chase.position, dtype=float) + qt.rotate_to_primary(f.chase.attitude, d)),
             f.target) for f in cycle.flashes]
 
-    def _video_offsets(self, flashes: list[FlashTruth], cam: Camera) -> np.ndarray:
-        """Image-plane errors of the paper model at each flash (zeros for the modern camera)."""
+    def _video_offsets(self, flashes: list[FlashTruth], cam: Camera, g: Geometry) -> np.ndarray:
+        """Image-plane errors of the paper model at each flash (zeros for the modern camera), aid ``g`` flashing."""
         n = len(flashes)
         if self.video_modes is None:
             return np.zeros((n, 2))
-        g = self.geometry
         lamp_px, centre_px = np.zeros((n, 2)), np.zeros((n, 2))
         centre = g.lamps.mean(axis=0)
         for k, f in enumerate(flashes):
