@@ -35,7 +35,11 @@ def test_ctrl_c_stops_a_campaign_with_one_line_and_no_traceback(tmp_path):
     args = [sys.executable, "-m", "avrd_bringup.cli", "campaign", "--profiles", "phase3", "--rates", "1000",
             "--axes", "pitch", "--runs", "40", "--engine", "pure", "--time-limit", "300", "--workers", "2",
             "--out", str(out)]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # as from a terminal: SIGINT at its default in the child whatever this test process inherited (a suite started in
+    # the background of a non-interactive shell runs with SIGINT ignored, and an ignored SIGINT is inherited across
+    # exec, so Python would install no KeyboardInterrupt handler: the campaign rightly keeps running, as under nohup)
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
