@@ -285,7 +285,10 @@ def guidance_status_to_msg(status: ty.GuidanceStatus) -> am.GuidanceStatus:
              "anticipation_s", "hold_reason"}
     extra = {f.name: getattr(status, f.name) for f in dataclasses.fields(status) if f.name not in named}
     roll, pitch, yaw = (float(x) for x in np.asarray(status.rpy_errors, dtype=float).reshape(3))
-    return _new(am.GuidanceStatus,
+    # the generated constructor, not _new: in one full test run the two gave different bytes for this message
+    # (test_fast_construction_builds_the_constructors_messages; not reproduced alone, cause not isolated), and a
+    # status per cycle is cheap
+    return am.GuidanceStatus(
         header=header(status.t),
         cycle=status.cycle,
         mode=status.mode,
