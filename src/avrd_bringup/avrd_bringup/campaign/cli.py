@@ -5,14 +5,12 @@ one line saying how many runs are recorded and how to resume; no traceback).
 """
 from __future__ import annotations
 
-import contextlib
 import datetime as dt
 import json
 import pathlib
-import signal
 import sys
-import threading
 
+from ..stop_signals import stop_signals_interrupt
 from .driver import run_campaign
 from .plan import ENGINES, PHASES, CampaignInputError
 from .summary import print_summary
@@ -41,25 +39,6 @@ def add_arguments(p) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object on the last line")
 
 
-@contextlib.contextmanager
-def _stop_signals_interrupt():
-    """SIGTERM and SIGHUP stop a campaign the way Ctrl-C does (KeyboardInterrupt in the main thread), so the
-    cluster is closed and the message printed whatever stopped it."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum, frame):
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGHUP)}
-    try:
-        yield
-    finally:
-        for sig, h in old.items():
-            signal.signal(sig, h)
-
-
 def _recorded(out: pathlib.Path) -> int:
     try:
         return sum(1 for line in (out / "results.jsonl").read_text().splitlines() if line.strip())
@@ -74,7 +53,7 @@ def main(args) -> int:
     out = caller_path(args.out) if getattr(args, "out", None) else \
         pathlib.Path("campaigns") / dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     try:
-        with _stop_signals_interrupt():
+        with stop_signals_interrupt():
             result = _run(args, out)
     except CampaignInputError as exc:
         print(f"avrd: bad input: {exc}", file=sys.stderr)

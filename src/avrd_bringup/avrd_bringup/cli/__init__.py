@@ -7,13 +7,11 @@ analyses and the bench take plain arguments and a Scenario, never argparse objec
 from __future__ import annotations
 
 import argparse
-import contextlib
-import signal
 import sys
-import threading
 
 from avrd_common.schema import ConfigError
 
+from ..stop_signals import stop_signals_interrupt
 from . import analysis, bench, campaign, replay, run, scenarios, soak
 
 
@@ -26,30 +24,10 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-@contextlib.contextmanager
-def _stop_on_signals():
-    """SIGTERM and SIGHUP stop a command the way Ctrl-C does (KeyboardInterrupt: one line, status 1) instead of
-    killing it wherever it is; a run replaces these with its own handlers while the graph is up (runner.py), and
-    so does a campaign. Main thread only (a test may call main() from another)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum, frame):
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGHUP)}
-    try:
-        yield
-    finally:
-        for sig, h in old.items():
-            signal.signal(sig, h)
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        with _stop_on_signals():
+        with stop_signals_interrupt():
             return args.func(args)
     except ConfigError as exc:
         print(f"avrd: bad input: {exc}", file=sys.stderr)

@@ -64,6 +64,15 @@ def _same_solution(a: Interpretation, b: Interpretation, tol_px: float) -> bool:
     return d < AMBIGUITY_SEPARATION_DEG and not (a.residual_px < exact and b.residual_px < exact)
 
 
+def _chase_attitude(chase_attitude: np.ndarray) -> np.ndarray | None:
+    """The IMU's chase attitude as a canonical unit quaternion, or None when it is not one (zero, non-finite)."""
+    try:
+        q_c = canonical(chase_attitude)
+    except ValueError:
+        return None
+    return q_c if np.all(np.isfinite(q_c)) else None
+
+
 def interpret(
     uv: np.ndarray,
     chase_attitude: np.ndarray,
@@ -83,11 +92,8 @@ def interpret(
     ``prior``: the filters' prediction with covariances (the joint choice of choice.py); ``prior_attitude``: an
     angular prior only (used when ``prior`` is None or has no covariances).
     """
-    try:
-        q_c = canonical(chase_attitude)
-    except ValueError:
-        return Interpretation(False, "invalid chase attitude")
-    if not np.all(np.isfinite(q_c)):
+    q_c = _chase_attitude(chase_attitude)
+    if q_c is None:
         return Interpretation(False, "invalid chase attitude")
     uv = np.asarray(uv, dtype=float)
     reason = image_check(uv, geometry, focal_m)
@@ -150,11 +156,8 @@ def interpret_closed_form(
     MPROVE ("did not consider perspective", §V.D; MPROVE is a Phase 3 addition, digest §4.5), the branch chosen
     with the angular prior (the last valid measurement: the old system had no attitude filter) or, without one,
     the frontal rule. ``residual_px`` is the branch's own image residual (weak perspective leaves one)."""
-    try:
-        q_c = canonical(chase_attitude)
-    except ValueError:
-        return Interpretation(False, "invalid chase attitude")
-    if not np.all(np.isfinite(q_c)):
+    q_c = _chase_attitude(chase_attitude)
+    if q_c is None:
         return Interpretation(False, "invalid chase attitude")
     uv = np.asarray(uv, dtype=float)
     weak, reason = atitud(uv, q_c, geometry, focal_m)
