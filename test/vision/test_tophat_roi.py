@@ -102,3 +102,26 @@ def test_centroid_shortcuts_change_nothing():
                    dataclasses.replace(VisionConfig(), max_saturated_px=-1)):
         for trial, img in _frames(np.random.default_rng(1), shape=(480, 640), n=60):
             assert find_centroid(img, 2, camera, config) == _reference_centroid(img, 2, camera, config), trial
+
+
+def test_noise_statistics_from_the_box_are_the_sampled_medians():
+    from avrd_vision.core.centroid import _noise_stats
+
+    rng = np.random.default_rng(2)
+    for trial in range(400):
+        h, w = (int(rng.integers(20, 140)), int(rng.integers(20, 180)))
+        step = int(rng.integers(1, 6))
+        x0, y0 = int(rng.integers(0, w - 1)), int(rng.integers(0, h - 1))
+        x1, y1 = int(rng.integers(x0 + 1, w + 1)), int(rng.integers(y0 + 1, h + 1))
+        if trial % 3 == 0:  # a box covering most of the frame, densely lit: the medians need the sample
+            x0, y0, x1, y1 = 0, 0, w, h
+        density = rng.choice([0.05, 0.5, 0.9, 1.0])
+        lit = rng.random((y1 - y0, x1 - x0)) < density
+        window = (rng.integers(1, 256, (y1 - y0, x1 - x0)) * lit).astype(np.uint8)
+        diff = np.zeros((h, w), np.uint8)
+        diff[y0:y1, x0:x1] = window
+        sample = diff[::step, ::step].astype(np.float32)
+        med = float(np.median(sample))
+        ref = (med, 1.4826 * float(np.median(np.abs(sample - med))))
+        assert _noise_stats(window, (x0, y0, x1, y1), (h, w), step) == ref, trial
+    assert _noise_stats(None, (0, 0, 0, 0), (48, 64), 3) == (0.0, 0.0)

@@ -43,14 +43,18 @@ def inertia_diag(mass: float) -> Vec:
     return rb.chase_inertia_diag(mass)
 
 
-def thrust_effects(layout: ThrusterLayout, magnitude: ArrayLike) -> tuple[Vec, Vec, float]:
+def thrust_effects(layout: ThrusterLayout, magnitude: ArrayLike,
+                   matrices: tuple[Vec, Vec] | None = None) -> tuple[Vec, Vec, float]:
     """Body force (N), body torque (N·m) and mass rate (kg/s) of the thrusters at ``magnitude``.
 
     ``magnitude`` (14,) is the on/off state times (1 + ε) of each firing (0 = off). ṁ = −Σ AK·F_j.
+    ``matrices``: ``(layout.force_matrix, layout.torque_matrix)`` as those properties return them, when the caller
+    keeps them (they are rebuilt at every access).
     """
     e = np.asarray(magnitude, dtype=float)
-    force = layout.force_matrix @ e
-    torque = layout.torque_matrix @ e
+    force_matrix, torque_matrix = matrices if matrices is not None else (layout.force_matrix, layout.torque_matrix)
+    force = force_matrix @ e
+    torque = torque_matrix @ e
     mdot = -c.FUEL_PER_IMPULSE * float(layout.forces @ e)
     return force, torque, mdot
 

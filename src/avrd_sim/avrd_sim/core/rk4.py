@@ -2,8 +2,9 @@
 
 PROPTR advances the truth state over DT in sub-steps ``STEP = AMIN1(<max step>, TLEFT)`` with the
 classical RK4 weights (K₁ + 2K₂ + 2K₃ + K₄)/6 (docs/seed-digest.md §4.8; the OCR weights are garbled but the header
-says RK4). This module is that scheme for any ``y' = f(t, y)`` on numpy arrays; the truth model calls
-:func:`rk4_step` once per sub-step and re-normalises its quaternions itself (PROPTR does the same).
+says RK4). This module is that scheme for any ``y' = f(t, y)`` on numpy arrays (:func:`rk4_step`) and on lists of
+floats (:func:`rk4_step_floats`); the truth model steps with the latter's arithmetic fused with its derivative
+(:mod:`.truth_rk4`) and re-normalises its quaternions itself (PROPTR does the same).
 """
 from __future__ import annotations
 

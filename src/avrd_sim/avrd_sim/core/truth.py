@@ -16,7 +16,8 @@ the outcome (:mod:`.outcome`) checked after every sub-step (docked, crashed, the
 time_limit: propagation never passes ``time_limit``). Once an outcome is set the state freezes: later
 calls return at once and ``begin_cycle`` reports the frozen truth at every flash (callers check
 ``outcome`` after each call). Inside ``advance`` the state is a plain list of floats (list arithmetic beats
-numpy's per-call overhead on 18 numbers); dataclasses are built only at the API boundary.
+numpy's per-call overhead on 18 numbers) stepped by :func:`.truth_rk4.truth_rk4_step` (the RK4 of :mod:`.rk4` on
+:meth:`TruthModel._deriv`, fused into one function, bit for bit); dataclasses are built only at the API boundary.
 
 Randomness (INIPAR's RANFN): ``np.random.SeedSequence(seed).spawn(3)`` gives independent streams for the
 initial state, the thrust errors and the IMU. Same seed and commands ⇒ bit-identical trajectory.
@@ -56,9 +57,9 @@ from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig, Vec3
 from . import chase as ch
 from .imu import imu_sample
 from .outcome import DockingMetrics, detect, docking_metrics
-from .rk4 import rk4_step_floats
 from .target import initial_target_state, target_derivative
 from .target import rate_body as target_rate_body
+from .truth_rk4 import Trig, truth_params, truth_rk4_step
 
 _EPS_T = 1e-12
 
@@ -86,6 +87,7 @@ class TruthModel:
                                 + math.hypot(geometry.target_half_length, geometry.target_radius) + 0.01)
         self._sigma_thrust = float(chase.thrust_error_sigma)
         self._layout = layout
+        self._thrust_matrices = (layout.force_matrix, layout.torque_matrix)  # properties that rebuild them each time
         self._seed = int(seed)
         self._target_cfg, self._chase_cfg = target, chase
         self.faults = faults if faults is not None else NO_FAULTS
@@ -121,6 +123,7 @@ class TruthModel:
         self._y: list[float] = np.concatenate(
             [ch.pack_state(pos, vel, np.zeros(3), att, c.EMPTY_MASS + chase.fuel_kg), tt.attitude]).tolist()
         self._t = 0.0
+        self._trig: Trig | None = None  # sin, cos of the gravity gradient at the last sub-step's end
         self.cycle = 0
         self.outcome: EndState | None = None
         self._lens: Lens = "long"
@@ -129,6 +132,7 @@ class TruthModel:
         self._force = (0.0, 0.0, 0.0)
         self._torque = (0.0, 0.0, 0.0)
         self._mdot = 0.0
+        self._params = truth_params(self._force, self._torque, self._mdot, self._target_L, self._target_inertia)
         self._any_on = False
         self._next_change = -math.inf if self._thruster_faults else math.inf  # a stuck thruster may act at once
         self._acc_sv = [0.0, 0.0, 0.0]  # Σ a h since the last epoch (accelerometer)
@@ -231,6 +235,8 @@ class TruthModel:
 
     # --- propagation ------------------------------------------------------------------------------
     def _deriv(self, t: float, y: list[float]) -> list[float]:
+        """d(state)/dt (the reference form; ``_advance_to`` steps with :func:`.truth_rk4.truth_rk4_step`, the same
+        arithmetic fused)."""
         return (ch.chase_derivative(t, y[:ch.STATE_SIZE], self._force, self._torque, self._mdot)
                 + target_derivative(y[ch.STATE_SIZE:], self._target_L, self._target_inertia))
 
@@ -243,8 +249,10 @@ class TruthModel:
         else:
             self._any_on = bool(on.any())
             self._next_change = float(self._off_time[on].min()) if self._any_on else math.inf
-        force, torque, self._mdot = ch.thrust_effects(self._layout, np.where(on, self._gain, 0.0))
+        force, torque, self._mdot = ch.thrust_effects(self._layout, np.where(on, self._gain, 0.0),
+                                                      self._thrust_matrices)
         self._force, self._torque = tuple(force.tolist()), tuple(torque.tolist())
+        self._params = truth_params(self._force, self._torque, self._mdot, self._target_L, self._target_inertia)
 
     def _stuck(self, on: np.ndarray, t: float) -> tuple[np.ndarray, float]:
         """The thrusters really on at ``t`` (the commanded ones, less the stuck-off, plus the stuck-on while they
@@ -275,7 +283,7 @@ class TruthModel:
                 if -self._mdot * h >= fuel:
                     h = fuel / -self._mdot
                     exhausted = True
-            y = rk4_step_floats(self._deriv, t, self._y, h)
+            y, self._trig = truth_rk4_step(t, self._y, h, self._params, self._trig)
             nc = 1.0 / math.sqrt(y[9] * y[9] + y[10] * y[10] + y[11] * y[11] + y[12] * y[12])
             tq = y[ch.STATE_SIZE:]
             nt = 1.0 / math.sqrt(tq[0] * tq[0] + tq[1] * tq[1] + tq[2] * tq[2] + tq[3] * tq[3])

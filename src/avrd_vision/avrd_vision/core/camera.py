@@ -10,6 +10,7 @@ axis at the centre of the array ((W−1)/2, (H−1)/2); columns grow with u, row
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,8 +96,13 @@ def lamps_in_camera(
 
     Returns (n, 3) lamp positions in camera axes.
     """
-    a_c = dcm(chase_attitude)
-    a_t = dcm(target_attitude)
+    return lamps_in_camera_dcm(lamps_t, chase_position, dcm(chase_attitude), dcm(target_attitude), camera_offset)
+
+
+def lamps_in_camera_dcm(lamps_t: np.ndarray, chase_position: np.ndarray, a_c: np.ndarray, a_t: np.ndarray,
+                        camera_offset: np.ndarray) -> np.ndarray:
+    """:func:`lamps_in_camera` with the direction cosines A_c = dcm(chase attitude), A_t = dcm(target attitude)
+    given (a caller that needs them twice for one flash builds them once)."""
     lamps_p = np.atleast_2d(lamps_t) @ a_t  # rows: A_tᵀ h_t
     return (lamps_p - np.asarray(chase_position)) @ a_c.T - np.asarray(camera_offset)
 
@@ -107,3 +113,15 @@ def project(r_cam: np.ndarray, focal_m: float) -> tuple[np.ndarray, np.ndarray]:
     with np.errstate(divide="ignore", invalid="ignore"):
         r1 = np.where(r[:, 0] > 0.0, r[:, 0], np.nan)
         return -focal_m * r[:, 1] / r1, focal_m * r[:, 2] / r1
+
+
+def pixels_of(r_cam: np.ndarray, camera: Camera) -> list[tuple[float, float]]:
+    """(col, row) of each camera-axis point (rows of ``r_cam``, (n, 3)): :func:`project` then
+    :meth:`Camera.uv_to_pixel` on plain floats, the same numbers bit for bit (NaN where r₁ ≤ 0), without the array
+    calls' overhead on a point or two (the renderer and the video errors do this for every flash)."""
+    f, cx, cy, px, py = camera.focal_m, camera.cx, camera.cy, camera.pitch_x_m, camera.pitch_y_m
+    out = []
+    for r1, r2, r3 in np.atleast_2d(np.asarray(r_cam, dtype=float)).tolist():
+        u, v = (-f * r2 / r1, f * r3 / r1) if r1 > 0.0 else (math.nan, math.nan)
+        out.append((cx + u / px, cy - v / py))
+    return out

@@ -58,42 +58,75 @@ def _as_uint8(image: object) -> np.ndarray | None:
     return np.clip(np.rint(arr), 0, 255).astype(np.uint8)
 
 
-def _tophat(img: np.ndarray, k: int) -> tuple[np.ndarray, tuple[int, int, int, int]]:
-    """White top-hat of the frame, computed only where the frame is not flat, and the box (x0, y0, x1, y1) outside
-    which it is 0.
+def _tophat_box(img: np.ndarray, k: int, img_max: int | None = None) -> tuple[np.ndarray | None,
+                                                                             tuple[int, int, int, int]]:
+    """White top-hat of the frame, computed only where the frame is not flat: (the top-hat inside the box, the box
+    (x0, y0, x1, y1) outside which it is 0); (None, (0, 0, 0, 0)) for a flat frame, whose top-hat is 0 everywhere.
 
-    Exactly the full-frame ``cv2.morphologyEx(img, MORPH_TOPHAT, disc k)``: outside the bounding box of the pixels
-    that differ from the (sampled) background level, the frame is constant, so its top-hat is 0 there and the
-    box grown by k sees only that constant beyond its border (which is what the replicated border supplies).
-    Saves ~0.5 ms a frame on a 640×480 image with a small spot.
+    Exactly the full-frame ``cv2.morphologyEx(img, MORPH_TOPHAT, disc k)`` (see :func:`_tophat`): outside the
+    bounding box of the pixels that differ from the (sampled) background level, the frame is constant, so its
+    top-hat is 0 there and the box grown by k sees only that constant beyond its border (which is what the
+    replicated border supplies). A frame whose minimum is its maximum (``img_max``, if the caller has it) is flat:
+    no pixel differs from any background level. Saves ~0.5 ms a frame on a 640×480 image with a small spot.
     """
     h, w = img.shape
+    if int(img.min()) == (int(img.max()) if img_max is None else img_max):
+        return None, (0, 0, 0, 0)
     step = max(min(h, w) // 32, 1)
     background = int(np.bincount(img[::step, ::step].ravel(), minlength=256).argmax())
     # OpenCV takes a Python scalar as src2 (a per-channel Scalar); its stubs accept only arrays
     points = cv2.findNonZero(cv2.absdiff(img, background))  # type: ignore[call-overload]
-    if points is None:
-        return np.zeros_like(img), (0, 0, 0, 0)
+    if points is None:  # not reached (the frame is not flat), kept for safety
+        return None, (0, 0, 0, 0)
     x, y, bw, bh = cv2.boundingRect(points)
     if bw * bh > 0.25 * h * w:  # most of the frame has structure: no saving to be had
         return cv2.morphologyEx(img, cv2.MORPH_TOPHAT, _kernel(k)), (0, 0, w, h)
     x0, y0, x1, y1 = max(x - k, 0), max(y - k, 0), min(x + bw + k, w), min(y + bh + k, h)
+    window = cv2.morphologyEx(np.ascontiguousarray(img[y0:y1, x0:x1]), cv2.MORPH_TOPHAT, _kernel(k))
+    return window, (x0, y0, x1, y1)
+
+
+def _tophat(img: np.ndarray, k: int) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+    """White top-hat of the whole frame (0 outside the returned box (x0, y0, x1, y1)), by :func:`_tophat_box`."""
+    window, (x0, y0, x1, y1) = _tophat_box(img, k)
+    if window is not None and (x1 - x0, y1 - y0) == (img.shape[1], img.shape[0]):
+        return window, (x0, y0, x1, y1)
     diff = np.zeros_like(img)
-    diff[y0:y1, x0:x1] = cv2.morphologyEx(np.ascontiguousarray(img[y0:y1, x0:x1]), cv2.MORPH_TOPHAT, _kernel(k))
+    if window is not None:
+        diff[y0:y1, x0:x1] = window
     return diff, (x0, y0, x1, y1)
 
 
-def _candidates(diff: np.ndarray, box: tuple[int, int, int, int], thr: float) -> tuple[np.ndarray, int, int] | None:
-    """The thresholded frame ``diff > thr`` cut to the bounding box of its set pixels, with that box's origin
-    (col, row); None when no pixel is set.
+def _noise_stats(window: np.ndarray | None, box: tuple[int, int, int, int], shape: tuple[int, int],
+                 step: int) -> tuple[float, float]:
+    """(median, robust σ) of the top-hat sampled on the grid of every ``step``-th row and column.
 
-    Exactly ``cv2.threshold`` of the whole frame then ``findNonZero``/``boundingRect``: ``diff`` is 0 outside
-    ``box`` and, with ``thr`` ≥ 0, 0 never passes the threshold (OpenCV compares 8-bit pixels with ⌊thr⌋), so only
-    the box is thresholded (two fewer passes over the frame)."""
-    x0, y0, x1, y1 = box if thr >= 0.0 else (0, 0, diff.shape[1], diff.shape[0])
-    if x1 <= x0 or y1 <= y0:
-        return None
-    _, binary = cv2.threshold(diff[y0:y1, x0:x1], thr, 255, cv2.THRESH_BINARY)
+    The top-hat is 0 outside ``box`` (and ≥ 0): when zeros are more than half of the grid both medians are 0, so only
+    the grid points inside the box are counted; otherwise the sample is built and the medians taken as they are.
+    """
+    h, w = shape
+    ny, nx = -(-h // step), -(-w // step)
+    x0, y0, x1, y1 = box
+    sub = None if window is None else window[(-y0) % step :: step, (-x0) % step :: step]
+    nonzero = 0 if sub is None else int(np.count_nonzero(sub))
+    if ny * nx - nonzero >= (ny * nx) // 2 + 1:  # both middle elements of the sorted sample are 0
+        return 0.0, 0.0
+    sample = np.zeros((ny, nx), dtype=np.float32)
+    if sub is not None:
+        iy, ix = -(-y0 // step), -(-x0 // step)
+        sample[iy : iy + sub.shape[0], ix : ix + sub.shape[1]] = sub
+    med = float(np.median(sample))
+    return med, 1.4826 * float(np.median(np.abs(sample - med)))
+
+
+def _candidates(window: np.ndarray, x0: int, y0: int, thr: float) -> tuple[np.ndarray, int, int] | None:
+    """The thresholded top-hat ``window > thr`` (the window's origin (x0, y0) in the frame) cut to the bounding box of
+    its set pixels, with that box's origin (col, row) in the frame; None when no pixel is set.
+
+    Exactly ``cv2.threshold`` of the whole frame then ``findNonZero``/``boundingRect`` when the top-hat is 0 outside
+    the window and ``thr`` ≥ 0: 0 never passes the threshold (OpenCV compares 8-bit pixels with ⌊thr⌋), so only the
+    window is thresholded (two fewer passes over the frame)."""
+    _, binary = cv2.threshold(window, thr, 255, cv2.THRESH_BINARY)
     points = cv2.findNonZero(binary)
     if points is None:
         return None
@@ -107,20 +140,27 @@ def find_centroid(image: np.ndarray | None, lamp: int, camera: Camera, config: V
     if img is None:
         return LampCentroid(lamp, False, reason="empty image")
     # no pixel at 250 or more (one pass for the maximum): neither count below can exceed its limit
-    if int(img.max()) >= 250 or config.max_saturated_px < 0:
+    img_max = int(img.max())
+    if img_max >= 250 or config.max_saturated_px < 0:
         if np.count_nonzero(img >= 250) > 0.5 * img.size:
             return LampCentroid(lamp, False, reason="all white")
         if np.count_nonzero(img == 255) > config.max_saturated_px:  # before the top-hat hollows a big spot out
             return LampCentroid(lamp, False, reason="saturated")
 
     k = config.background_kernel_px
-    diff, roi = _tophat(img, k)
+    window, (bx0, by0, bx1, by1) = _tophat_box(img, k, img_max)
     step = max(min(img.shape) // 32, 1)
-    sample = diff[::step, ::step].astype(np.float32)
-    med = float(np.median(sample))
-    sigma = 1.4826 * float(np.median(np.abs(sample - med)))
+    med, sigma = _noise_stats(window, (bx0, by0, bx1, by1), img.shape, step)
     thr = max(config.threshold_dn, med + config.threshold_sigma * sigma)
-    found = _candidates(diff, roi, min(thr, 254.0))
+    thr = min(thr, 254.0)
+    if thr < 0.0:  # every 0 passes: the whole frame is thresholded
+        diff = np.zeros_like(img)
+        if window is not None:
+            diff[by0:by1, bx0:bx1] = window
+        window, bx0, by0 = diff, 0, 0
+    if window is None or window.size == 0:
+        return LampCentroid(lamp, False, reason="no blob")
+    found = _candidates(window, bx0, by0, thr)
     if found is None:
         return LampCentroid(lamp, False, reason="no blob")
     # label only the bounding box of all candidate pixels: same components, far cheaper than the frame
@@ -132,7 +172,8 @@ def find_centroid(image: np.ndarray | None, lamp: int, camera: Camera, config: V
         return LampCentroid(lamp, False, reason="no blob")
     if len(blobs) > 1:
         # slivers of a lit silhouette's edge survive the top-hat; only blobs with a comparable flux compete
-        flux = np.bincount(labels.ravel(), weights=diff[ry : ry + rh, rx : rx + rw].ravel(), minlength=n)
+        flux = np.bincount(labels.ravel(), weights=window[ry - by0 : ry - by0 + rh, rx - bx0 : rx - bx0 + rw].ravel(),
+                           minlength=n)
         best = max(blobs, key=lambda j: flux[j])
         blobs = [j for j in blobs if flux[j] >= RIVAL_FLUX_FRACTION * flux[best]]
         if len(blobs) > 1:

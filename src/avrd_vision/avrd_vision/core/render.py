@@ -12,21 +12,25 @@ camera was used in Phase 2. Here one frame per flash is rendered so the centroid
 * read noise and shot noise, then rounding and saturation to 0…255.
 
 For speed only a (2·half_window+1)² window around the predicted spot gets the PSF and noise; the rest
-of the frame is the noiseless background (and silhouette). Noise comes from the caller's Generator.
+of the frame is the noiseless background (and silhouette, drawn only in the rows it can reach). Noise comes from
+the caller's Generator.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
 from scipy.special import ndtr
 
 from avrd_common.geometry import Geometry
+from avrd_common.quaternion import dcm
 from avrd_common.types import FlashTruth
 
 from ..config import VisionConfig
-from .camera import Camera, lamps_in_camera, project
+from .camera import Camera, lamps_in_camera_dcm, project
 from .visibility import MIN_DEPTH_M, lamp_visibility
 
 
@@ -51,20 +55,63 @@ def make_texture(camera: Camera, config: VisionConfig, rng: np.random.Generator)
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
-def silhouette_polygon(
-    flash: FlashTruth, geometry: Geometry, camera: Camera, n_points: int = 24
-) -> np.ndarray | None:
-    """Pixel polygon (m, 2) of the projected target cylinder, or None if part of it is behind the camera."""
+@lru_cache(maxsize=16)
+def _cylinder_points(radius: float, half_length: float, n_points: int) -> np.ndarray:
+    """The two end circles of the target cylinder, target axes (2·n_points, 3): the same for every frame."""
     ang = np.linspace(0.0, 2.0 * np.pi, n_points, endpoint=False)
-    ring = np.stack([np.zeros_like(ang), geometry.target_radius * np.cos(ang), geometry.target_radius * np.sin(ang)], 1)
-    pts = np.concatenate([ring + [geometry.target_half_length, 0, 0], ring - [geometry.target_half_length, 0, 0]])
-    r = lamps_in_camera(pts, flash.chase.position, flash.chase.attitude, flash.target.attitude, geometry.camera_offset)
+    ring = np.stack([np.zeros_like(ang), radius * np.cos(ang), radius * np.sin(ang)], 1)
+    pts = np.concatenate([ring + [half_length, 0, 0], ring - [half_length, 0, 0]])
+    pts.flags.writeable = False
+    return pts
+
+
+def silhouette_polygon(
+    flash: FlashTruth, geometry: Geometry, camera: Camera, n_points: int = 24,
+    dcms: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray | None:
+    """Pixel polygon (m, 2) of the projected target cylinder, or None if part of it is behind the camera.
+
+    ``dcms``: (A_c, A_t) of the flash's chase and target attitudes, when the caller has them."""
+    pts = _cylinder_points(geometry.target_radius, geometry.target_half_length, n_points)
+    a_c, a_t = dcms if dcms is not None else (dcm(flash.chase.attitude), dcm(flash.target.attitude))
+    r = lamps_in_camera_dcm(pts, flash.chase.position, a_c, a_t, geometry.camera_offset)
     if np.any(r[:, 0] <= MIN_DEPTH_M):
         return None
     u, v = project(r, camera.focal_m)
     col, row = camera.uv_to_pixel(u, v)
     big = 4.0 * (camera.width_px + camera.height_px)  # keep cv2's int32 maths safe
     return np.stack([np.clip(col, -big, big), np.clip(row, -big, big)], axis=1)
+
+
+def _add_silhouette(image: np.ndarray, texture: np.ndarray, hull: np.ndarray, psf_sigma_px: float) -> np.ndarray:
+    """The frame with the sunlit silhouette (``hull``: the convex outline, pixels × 16) blended in: the outline filled
+    anti-aliased, blurred by the PSF, and the texture mixed in by that mask.
+
+    Only the band of whole rows that the blurred mask can reach is drawn and blended (the hull's rows, plus the
+    blur's reach and a margin): outside it the mask is 0 and the frame is unchanged, and inside it every operation
+    is the full frame's, row for row (full rows, so OpenCV walks the same pixels the same way; the band's inner edges
+    see the zeros they would see in the frame), so the result is the full-frame blend to the bit.
+    """
+    h = image.shape[0]
+    ys = hull[:, 0, 1]
+    # OpenCV's 8-bit kernel (size cvRound(6σ + 1) | 1) reaches < 3σ + 1.5 rows, the anti-aliased edge one more
+    pad = math.ceil(4.0 * psf_sigma_px) + 3
+    r0, r1 = max(int(ys.min()) // 16 - pad, 0), min(-(-int(ys.max()) // 16) + pad + 1, h)
+    if r1 <= r0:  # the outline is above or below the frame: nothing lit
+        return image
+    mask: np.ndarray = np.zeros((r1 - r0, image.shape[1]), dtype=np.uint8)
+    cv2.fillConvexPoly(mask, hull - np.array([0, 16 * r0], dtype=np.int32), 255, lineType=cv2.LINE_AA, shift=4)
+    # the optics blur the outline too (same PSF): a soft edge leaves no staircase for the top-hat
+    mask = cv2.GaussianBlur(mask, (0, 0), psf_sigma_px)
+    lit = cv2.multiply(cv2.subtract(texture[r0:r1], image[r0:r1]), mask, scale=1.0 / 255.0)
+    image[r0:r1] = cv2.add(image[r0:r1], lit)
+    return image
+
+
+@lru_cache(maxsize=16)
+def _background_level(background_dn: float) -> float:
+    """The sky's level in DN, as the frame stores it (rounded, 0…255)."""
+    return float(np.clip(np.rint(background_dn), 0, 255))
 
 
 def render_flash(
@@ -76,26 +123,24 @@ def render_flash(
     texture: np.ndarray | None = None,
     exposure: float = 1.0,
     offset_px: tuple[float, float] | np.ndarray = (0.0, 0.0),
+    dcms: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, RenderInfo]:
     """Render the frame of one flash: (H, W) uint8 image and the truth of what was drawn.
 
     ``exposure`` scales the lamp signal (the auto-iris of exposure.py); background and noise floor are kept.
     ``offset_px`` (col, row) moves the drawn spot off the lamp's true image (the video chain's errors,
-    video_errors.py); whether the lamp is seen is decided at its true position.
+    video_errors.py); whether the lamp is seen is decided at its true position. ``dcms``: (A_c, A_t) of the flash's
+    chase and target attitudes, when the caller has them.
     """
     h, w = camera.height_px, camera.width_px
-    bg = float(np.clip(np.rint(config.background_dn), 0, 255))
+    bg = _background_level(config.background_dn)
     image: np.ndarray = np.full((h, w), bg, dtype=np.uint8)
+    a_c, a_t = dcms if dcms is not None else (dcm(flash.chase.attitude), dcm(flash.target.attitude))
     if texture is not None:
-        poly = silhouette_polygon(flash, geometry, camera)
+        poly = silhouette_polygon(flash, geometry, camera, dcms=(a_c, a_t))
         if poly is not None:
-            hull = cv2.convexHull(np.rint(poly * 16).astype(np.int32))
-            mask: np.ndarray = np.zeros((h, w), dtype=np.uint8)
-            cv2.fillConvexPoly(mask, hull, 255, lineType=cv2.LINE_AA, shift=4)
-            # the optics blur the outline too (same PSF): a soft edge leaves no staircase for the top-hat
-            mask = cv2.GaussianBlur(mask, (0, 0), config.psf_sigma_px)
-            lit = cv2.multiply(cv2.subtract(texture, image), mask, scale=1.0 / 255.0)
-            image = cv2.add(image, lit)
+            image = _add_silhouette(image, texture, cv2.convexHull(np.rint(poly * 16).astype(np.int32)),
+                                    config.psf_sigma_px)
 
     visible, col, row, reasons, r_cam = lamp_visibility(
         [flash.lamp],
@@ -105,6 +150,8 @@ def render_flash(
         geometry,
         camera,
         config.fov_margin_px,
+        a_c,
+        a_t,
     )
     info = RenderInfo(flash.lamp, bool(visible[0]), reasons[0], float(col[0]), float(row[0]), 0.0)
     if not info.visible:

@@ -39,7 +39,7 @@ from avrd_common.geometry import Geometry
 from avrd_common.types import CycleInput, FlashTruth
 
 from ..config import VisionConfig
-from .camera import Camera, lamps_in_camera, make_camera, project
+from .camera import Camera, lamps_in_camera_dcm, make_camera, pixels_of
 from .exposure import AutoExposure
 from .frames import Frames
 from .render import make_texture, render_flash
@@ -53,6 +53,20 @@ def _finite(*arrays: object) -> bool:
         return False
 
 
+def _states_plainly_fine(flashes: list[FlashTruth]) -> bool:
+    """True when every flash's state is finite and no quaternion is anywhere near zero (|q|² > 1e-16): the per-flash
+    checks of :func:`check_cycle` would find nothing, so one pass over all of them does (False: look flash by
+    flash)."""
+    try:
+        q = np.array([f.chase.attitude for f in flashes] + [f.target.attitude for f in flashes], dtype=float)
+        p = np.array([f.chase.position for f in flashes], dtype=float)
+    except (TypeError, ValueError):
+        return False
+    if q.ndim != 2 or p.ndim != 2 or not (np.isfinite(q).all() and np.isfinite(p).all()):
+        return False
+    return bool(((q * q).sum(axis=1) > 1e-16).all())
+
+
 def check_cycle(cycle: CycleInput) -> str:
     """'' when the cycle can be imaged, else why not (bad input must not crash the stage)."""
     if cycle.lens not in ("long", "short"):
@@ -61,16 +75,22 @@ def check_cycle(cycle: CycleInput) -> str:
         return f"expected {len(FLASH_SEQUENCE)} flashes, got {len(cycle.flashes)}"
     if tuple(f.lamp for f in cycle.flashes) != FLASH_SEQUENCE:
         return f"flash order {tuple(f.lamp for f in cycle.flashes)} is not {FLASH_SEQUENCE}"
-    for f in cycle.flashes:
-        if not _finite(f.chase.position, f.chase.attitude, f.target.attitude):
-            return f"non-finite state at flash {f.index}"
-        if np.linalg.norm(f.chase.attitude) < 1e-9 or np.linalg.norm(f.target.attitude) < 1e-9:
-            return f"zero quaternion at flash {f.index}"
+    if not _states_plainly_fine(cycle.flashes):
+        for f in cycle.flashes:
+            if not _finite(f.chase.position, f.chase.attitude, f.target.attitude):
+                return f"non-finite state at flash {f.index}"
+            if np.linalg.norm(f.chase.attitude) < 1e-9 or np.linalg.norm(f.target.attitude) < 1e-9:
+                return f"zero quaternion at flash {f.index}"
     if cycle.imu is None or not _finite(cycle.imu.attitude) or np.linalg.norm(cycle.imu.attitude) < 1e-9:
         return "invalid IMU attitude"
     if not _finite(cycle.t0):
         return "non-finite t0"
     return ""
+
+
+def _finite_or_zero(a: np.ndarray) -> np.ndarray:
+    """``np.nan_to_num(a)``, without its copy and passes when every element is finite (nearly always)."""
+    return a if np.isfinite(a).all() else np.nan_to_num(a)
 
 
 class CameraSensor:
@@ -92,6 +112,7 @@ class CameraSensor:
         self._cameras: dict[str, Camera] = {lens: make_camera(config, lens) for lens in ("long", "short")}
         self._broadcast_pixel_m = make_camera(dataclasses.replace(config, camera="broadcast"), "long").pixel_m
         self.video_modes = (video_modes or calibrated_modes()) if config.sensor_model == "paper" else None
+        self._points: dict[int, tuple[Geometry, list[np.ndarray]]] = {}  # per aid geometry (by identity)
         self.reset()
 
     def reset(self) -> None:
@@ -122,20 +143,23 @@ class CameraSensor:
         cam = self._cameras[lens]
         texture = self._texture if self.config.clutter else None  # both lenses share the sensor
         g = self.aids[aid]
-        flashes = self._displaced(cycle)
-        offsets = self._video_offsets(flashes, cam, g)
+        # A(q) of each flash's chase and target, built once for the mount error, the video errors and the renderer
+        dcms = [(qt.dcm(f.chase.attitude), qt.dcm(f.target.attitude)) for f in cycle.flashes]
+        flashes = self._displaced(cycle, dcms)
+        offsets = self._video_offsets(flashes, cam, g, dcms)
         if self._camera_faults:
-            return self._faulty_step(frames, flashes, offsets, cam, texture, g, aid == 0)
+            return self._faulty_step(frames, flashes, offsets, cam, texture, g, aid == 0, dcms)
         for k, flash in enumerate(flashes):
             image, info = render_flash(flash, self.config, cam, g, self._rng, texture,
-                                       exposure=self.exposure.gain, offset_px=offsets[k])
+                                       exposure=self.exposure.gain, offset_px=offsets[k], dcms=dcms[k])
             frames.images.append(image)
             notes.append(info.reason)
         self.exposure.update(frames.images)
         return frames, notes
 
     def _faulty_step(self, frames: Frames, flashes: list[FlashTruth], offsets: np.ndarray, cam: Camera,
-                     texture: np.ndarray | None, g: Geometry, lamp_faults: bool) -> tuple[Frames, list[str]]:
+                     texture: np.ndarray | None, g: Geometry, lamp_faults: bool,
+                     dcms: list[tuple[np.ndarray, np.ndarray]] | None = None) -> tuple[Frames, list[str]]:
         """:meth:`step` with the faults of the aid (``lamp_faults``: the docking-face aid is flashing) and the
         camera (see the module docstring)."""
         f = self.faults
@@ -145,7 +169,8 @@ class CameraSensor:
             t = float(flash.chase.t)
             factor = self._lamp_factors[flash.lamp - 1] if lamp_faults and f.started(t) else 1.0
             image, info = render_flash(flash, self.config, cam, g, self._rng, texture,
-                                       exposure=self.exposure.gain * factor, offset_px=offsets[k])
+                                       exposure=self.exposure.gain * factor, offset_px=offsets[k],
+                                       dcms=dcms[k] if dcms is not None else None)
             note = info.reason
             lost = "camera blackout" if f.blacked_out(t) else ("frame lost" if drops[k] and f.started(t) else "")
             if lost:
@@ -160,29 +185,45 @@ class CameraSensor:
         self.exposure.update(frames.images)
         return frames, notes
 
-    def _displaced(self, cycle: CycleInput) -> list[FlashTruth]:
-        """The flashes as the camera takes them: from where it really is (the paper model's mount error)."""
+    def _displaced(self, cycle: CycleInput, dcms: list[tuple[np.ndarray, np.ndarray]] | None = None
+                   ) -> list[FlashTruth]:
+        """The flashes as the camera takes them: from where it really is (the paper model's mount error).
+        ``dcms``: (A_c, A_t) of each flash, when the caller has them."""
         if self.video_modes is None:
             return list(cycle.flashes)
         d = mount_displacement(self._rng_video)
+        if dcms is None:
+            dcms = [(qt.dcm(f.chase.attitude), qt.dcm(f.target.attitude)) for f in cycle.flashes]
         return [FlashTruth(f.index, f.lamp, dataclasses.replace(
-            f.chase, position=np.asarray(f.chase.position, dtype=float) + qt.rotate_to_primary(f.chase.attitude, d)),
-            f.target) for f in cycle.flashes]
+            f.chase, position=np.asarray(f.chase.position, dtype=float) + a_c.T @ np.asarray(d, dtype=float)),
+            f.target) for f, (a_c, _) in zip(cycle.flashes, dcms, strict=True)]
 
-    def _video_offsets(self, flashes: list[FlashTruth], cam: Camera, g: Geometry) -> np.ndarray:
-        """Image-plane errors of the paper model at each flash (zeros for the modern camera), aid ``g`` flashing."""
+    def _aid_points(self, g: Geometry) -> list[np.ndarray]:
+        """Per lamp of aid ``g``: the lamp and the aid's centre (2, 3), target axes (the video errors' two points)."""
+        cached = self._points.get(id(g))
+        if cached is None or cached[0] is not g:
+            centre = g.lamps.mean(axis=0)
+            cached = self._points[id(g)] = (g, [np.vstack([g.lamps[i], centre]) for i in range(len(g.lamps))])
+        return cached[1]
+
+    def _video_offsets(self, flashes: list[FlashTruth], cam: Camera, g: Geometry,
+                       dcms: list[tuple[np.ndarray, np.ndarray]] | None = None) -> np.ndarray:
+        """Image-plane errors of the paper model at each flash (zeros for the modern camera), aid ``g`` flashing.
+        ``dcms``: (A_c, A_t) of each flash, when the caller has them."""
         n = len(flashes)
         if self.video_modes is None:
             return np.zeros((n, 2))
-        lamp_px, centre_px = np.zeros((n, 2)), np.zeros((n, 2))
-        centre = g.lamps.mean(axis=0)
-        for k, f in enumerate(flashes):
-            pts = np.vstack([g.lamps[f.lamp - 1], centre])
-            u, v = project(lamps_in_camera(pts, f.chase.position, f.chase.attitude, f.target.attitude,
-                                           g.camera_offset), cam.focal_m)
-            col, row = cam.uv_to_pixel(u, v)
-            lamp_px[k], centre_px[k] = (col[0], row[0]), (col[1], row[1])
+        if dcms is None:
+            dcms = [(qt.dcm(f.chase.attitude), qt.dcm(f.target.attitude)) for f in flashes]
+        points = self._aid_points(g)
+        lamp_px, centre_px = [], []
+        for f, (a_c, a_t) in zip(flashes, dcms, strict=True):
+            lamp, centre = pixels_of(lamps_in_camera_dcm(points[f.lamp - 1], f.chase.position, a_c, a_t,
+                                                         g.camera_offset), cam)
+            lamp_px.append(lamp)
+            centre_px.append(centre)
         range_m = float(np.linalg.norm(flashes[-1].chase.position))
-        offsets = cycle_offsets(self.video_modes, range_m, np.nan_to_num(lamp_px), np.nan_to_num(centre_px),
-                                self._rng_video, sync_scale_for(cam.pixel_m, self._broadcast_pixel_m))
-        return np.nan_to_num(offsets)
+        offsets = cycle_offsets(self.video_modes, range_m, _finite_or_zero(np.array(lamp_px)),
+                                _finite_or_zero(np.array(centre_px)), self._rng_video,
+                                sync_scale_for(cam.pixel_m, self._broadcast_pixel_m))
+        return _finite_or_zero(offsets)

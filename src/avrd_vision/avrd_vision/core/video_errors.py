@@ -70,7 +70,7 @@ class VideoErrorModes:
     def at(self, range_m: float) -> tuple[float, float, float]:
         """(tracker px, sync px, scale) at ``range_m``: linear in log range between the calibration ranges (a size
         the fit put at zero stays a clean zero-to-value ramp), constant beyond the ends."""
-        lr = np.log(np.clip(float(range_m), self.ranges_m[0], self.ranges_m[-1]))
+        lr = np.log(min(max(float(range_m), self.ranges_m[0]), self.ranges_m[-1]))  # np.clip's value, NaN kept
         x = _log_ranges(tuple(self.ranges_m))
 
         def interp(values: tuple[float, ...]) -> float:
