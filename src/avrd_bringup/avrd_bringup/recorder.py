@@ -18,6 +18,7 @@ default run — so the recorder closes the chunk and flushes the file at the end
 """
 from __future__ import annotations
 
+import functools
 import pathlib
 import struct
 import threading
@@ -41,8 +42,10 @@ TF_TOPICS = {tp.TF_TARGET, tp.TF_CHASE}
 TF_STATIC_TOPICS = {tp.TF_CAMERA}
 
 
+@functools.lru_cache(maxsize=1)
 def avrd_typestore():
-    """The Jazzy typestore plus avrd_msgs, from the installed interface definitions."""
+    """The Jazzy typestore plus avrd_msgs, from the installed interface definitions (built once per process: ~25 ms,
+    0.1 s the first time; it is only read afterwards)."""
     store = get_typestore(Stores.ROS2_JAZZY)
     msg_dir = pathlib.Path(get_package_share_directory("avrd_msgs")) / "msg"
     types: dict[str, Any] = {}
@@ -58,12 +61,64 @@ def _import_type(name: str):
     return getattr(module, cls)
 
 
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # MCAP Message record: opcode 0x05, length, channel, sequence, 2 times
+_CHUNK_LIMIT = 2**20  # what rosbags' MCAP writer closes a chunk at
+
+
+def _fast_mcap_write(writer):
+    """What ``writer.write(connection, ns, data)`` does with rosbags' MCAP storage (uncompressed), in one
+    ``struct.pack``: the same bytes, the same chunk index, statistics and message counts (tested against it); the
+    writer's own checks (a list search over the connections, with dataclass comparisons) and its field-by-field
+    record writes made up most of the recorder's time per message. None (use ``writer.write``) when rosbags' layout
+    is not the one this mirrors (0.11.x)."""
+    storage = getattr(writer, "storage", None)
+    chunk = getattr(storage, "chunk", None)
+    if (type(storage).__name__ != "McapWriter" or chunk is None or getattr(writer, "counts", None) is None
+            or not hasattr(writer, "min_timestamp") or not hasattr(writer, "max_timestamp")
+            or getattr(writer.compression_mode, "name", "") != "NONE"
+            or not all(hasattr(storage, a) for a in ("message_start_time", "message_end_time", "channel_stats",
+                                                         "close_chunk"))
+            or not all(hasattr(chunk, a) for a in ("message_start_time", "message_end_time", "bio", "msgs"))):
+        return None
+    counts, stats, pack = writer.counts, storage.channel_stats, _MESSAGE_HEAD.pack
+
+    def write(cid: int, ns: int, data: bytes) -> None:
+        chunk = storage.chunk
+        if ns < storage.message_start_time:
+            storage.message_start_time = ns
+        if ns > storage.message_end_time:
+            storage.message_end_time = ns
+        stats[cid] += 1
+        if ns < chunk.message_start_time:
+            chunk.message_start_time = ns
+        if ns > chunk.message_end_time:
+            chunk.message_end_time = ns
+        bio = chunk.bio
+        chunk.msgs[cid].append((ns, bio.tell()))
+        bio.write(pack(0x05, 22 + len(data), cid, 0, ns, ns))
+        bio.write(data)
+        if bio.tell() > _CHUNK_LIMIT:
+            storage.close_chunk()
+        counts[cid] += 1
+        if ns < writer.min_timestamp:
+            writer.min_timestamp = ns
+        if ns > writer.max_timestamp:
+            writer.max_timestamp = ns
+
+    return write
+
+
 class Recorder(Node):
     """Subscribes (raw) to every topic in avrd_common.topics.GRAPH and writes each message as it arrives."""
 
-    def __init__(self, bag_dir: pathlib.Path, context=None, node_name: str = tp.RECORDER, tee=None) -> None:
+    def __init__(self, bag_dir: pathlib.Path, context=None, node_name: str = tp.RECORDER, tee=None,
+                 keep: set[str] | frozenset[str] = frozenset()) -> None:
         super().__init__(node_name, context=context)
         self._tee = tee
+        self._keep = frozenset(keep)
+        self.kept: dict[str, list[tuple[int, bytes]]] = {t: [] for t in self._keep}
+        """The messages of the ``keep`` topics as written to the bag, ``(log time ns, raw CDR)``: the runner computes
+        the run's figures from them instead of reading the bag back."""
         self.bag_dir = pathlib.Path(bag_dir)
         self.store = avrd_typestore()
         self.writer = Writer(self.bag_dir, version=9, storage_plugin=StoragePlugin.MCAP)
@@ -82,12 +137,16 @@ class Recorder(Node):
         self._tf_static = self.writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=self.store)
         self._static_done = False
         self._flushed = time.monotonic()
+        self._fast = _fast_mcap_write(self.writer)
         if self._tee is not None:
             self._tee.open(self.store, {c.topic: c.msgtype for c in (*self._conn.values(), self._tf, self._tf_static)})
 
     def _emit(self, conn, ns: int, data: bytes) -> None:
         """Write one message to the bag, and to the tee if there is one."""
-        self.writer.write(conn, ns, data)
+        if self._fast is not None:
+            self._fast(conn.id, ns, data)
+        else:
+            self.writer.write(conn, ns, data)
         if self._tee is not None:
             try:
                 self._tee.log(conn.topic, data, ns)
@@ -135,9 +194,12 @@ class Recorder(Node):
         with self._lock:
             if self._closed:
                 return
-            ns = self._stamp_ns(topic, bytes(raw))
+            raw = bytes(raw)
+            ns = self._stamp_ns(topic, raw)
             self._last_ns = max(ns, getattr(self, "_last_ns", 0))
-            self._emit(self._conn[topic], ns, bytes(raw))
+            self._emit(self._conn[topic], ns, raw)
+            if topic in self._keep:
+                self.kept[topic].append((ns, raw))
             self.counts[topic] = self.counts.get(topic, 0) + 1
             if topic == tp.RUN_STATUS and time.monotonic() - self._flushed > FLUSH_EVERY_S:
                 self._flush()
@@ -151,6 +213,19 @@ class Recorder(Node):
             return
         storage.close_chunk()
         storage.bio.flush()
+
+    def decoded(self) -> dict[str, list]:
+        """The kept messages decoded (avrd_ros.cdr: objects with the messages' attributes), in log-time order per
+        topic, as :func:`avrd_bringup.bagread.read_bag` returns them from the bag: ``{topic: [(ns, message), ...]}``."""
+        from avrd_ros.cdr import decoder
+
+        types = {t.name: t.type for t in tp.GRAPH}
+        out: dict[str, list] = {}
+        for topic, items in self.kept.items():
+            if items:
+                decode = decoder(_import_type(types[topic]))
+                out[topic] = [(ns, decode(raw)) for ns, raw in sorted(items, key=lambda x: x[0])]
+        return out
 
     def close(self) -> None:
         with self._lock:

@@ -257,17 +257,16 @@ def run(
             os.environ.update(ros_env(domain))
             if external and on_join:
                 on_join(join_line(domain))
+            recorded: dict[str, list] = {}  # what the recorder wrote of the topics the figures need, decoded
             if mode == "single":
-                result = _run_single(sc, int(domain), bag_dir, on_status, external, live, pace)
+                result = _run_single(sc, int(domain), bag_dir, on_status, external, live, pace, recorded)
             else:
-                result = _run_multi(sc, domain, bag_dir, on_status, kill_node, external, live, pace)
+                result = _run_multi(sc, domain, bag_dir, on_status, kill_node, external, live, pace, recorded)
             _mark_external(result, external)
         write_scenario(bag_dir, scenario)  # the scenario travels with the bag (./avrd replay rebuilds nodes from it)
         if result.state == "finished":  # the closed-loop consistency figures, from what the graph recorded
-            from .pipeline import consistency_of_bag
-
             try:
-                result.set_consistency(consistency_of_bag(bag_dir, scenario))
+                result.set_consistency(_consistency(bag_dir, scenario, recorded))
             except Exception as exc:  # noqa: BLE001 - a figure missing must not lose the run's result
                 result.detail = (result.detail + "; " if result.detail else "") + f"consistency not computed: {exc}"
     result.bag, result.engine, result.domain = str(bag_dir), mode, int(domain)
@@ -280,6 +279,21 @@ def run(
     return result
 
 
+def _consistency(bag_dir: pathlib.Path, scenario: Scenario, recorded: dict[str, list]) -> dict[str, float | None]:
+    """``pipeline.consistency_of_bag``, from the messages the recorder wrote to the bag (``recorded``: decoded, the
+    same values the bag reader gives) instead of reading the bag back (~0.15 s a run); the bag when none were kept."""
+    from .pipeline import consistency_of_bag
+
+    if not recorded:
+        return consistency_of_bag(bag_dir, scenario)
+    from .analysis.consistency import run_metrics
+    from .trajectory import from_bag
+
+    meta = {"outcome": None, "profile": scenario.profile, "axis": str(scenario.target.tumble_axis),
+            "rate_deg_h": scenario.target.tumble_rate_deg_h, "seed": scenario.seed}  # as consistency_of_bag's
+    return run_metrics(from_bag(bag_dir, meta, bag=recorded))
+
+
 def _final_result(recorder) -> RunResult | None:
     """The sim's own verdict, from the final RunStatus the recorder saw."""
     from avrd_ros.msg_convert import run_status_fields
@@ -288,7 +302,8 @@ def _final_result(recorder) -> RunResult | None:
     return None if msg is None else RunResult(**run_status_fields(msg))
 
 
-def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=None) -> RunResult:
+def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=None,
+                recorded: dict[str, list] | None = None) -> RunResult:
     import rclpy
 
     from avrd_ros.node_base import make_executor
@@ -302,7 +317,7 @@ def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=Non
     result = _aborted("the graph did not start")
     executor = make_executor(ctx)
     try:
-        recorder = Recorder(bag_dir, context=ctx, tee=live)
+        recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded))
         executor.add_node(recorder)
         for name in Wiring.of(sc).nodes():
             if name in external:
@@ -326,7 +341,7 @@ def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=Non
                 from avrd_ros.msg_convert import run_status_fields
 
                 result = RunResult(**run_status_fields(sim.final_status))
-                _drain(executor, recorder, 5.0, quiet=0.1)
+                _drain(executor, recorder, 5.0, quiet=0.1, settled=0.01, image_every=sim.run_config.image_every_cycles)
         except Interrupted as exc:
             result = _aborted(str(exc))
         except KeyboardInterrupt:  # raised by a callback (e.g. an on_status that wants the run to stop)
@@ -340,13 +355,23 @@ def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=Non
             for n in nodes if hasattr(n, "busy_s") or hasattr(n, "gate")
         }
     finally:
-        _close_graph(ctx, executor, recorder, nodes, result)
+        _close_graph(ctx, executor, recorder, nodes, result, recorded)
     return result
 
 
-def _close_graph(ctx, executor, recorder, nodes: list, result: RunResult) -> None:
+def _kept_topics(recorded: dict | None) -> frozenset[str]:
+    """The topics the recorder keeps in memory for ``recorded`` (those the run's figures are computed from)."""
+    if recorded is None:
+        return frozenset()
+    from .trajectory import BAG_TOPICS
+
+    return frozenset(BAG_TOPICS)
+
+
+def _close_graph(ctx, executor, recorder, nodes: list, result: RunResult, recorded: dict | None = None) -> None:
     """Teardown both modes share: the runner's verdict into the bag if the sim could not write one, close the
-    bag, stop the executor, destroy this process's nodes, shut the context down; then the recording counts."""
+    bag, stop the executor, destroy this process's nodes, shut the context down; then the recording counts (and,
+    for a finished run, the kept messages into ``recorded``)."""
     import rclpy
 
     if recorder is not None:
@@ -361,6 +386,8 @@ def _close_graph(ctx, executor, recorder, nodes: list, result: RunResult) -> Non
         rclpy.shutdown(context=ctx)
     result.recorded_messages = sum(recorder.counts.values()) if recorder else 0
     result.loop_wall_s = _loop_wall(recorder)
+    if recorded is not None and recorder is not None and result.state == "finished":
+        recorded.update(recorder.decoded())
 
 
 def _loop_wall(recorder) -> float | None:
@@ -369,18 +396,34 @@ def _loop_wall(recorder) -> float | None:
     return round(last - first, 3) if first is not None and last is not None else None
 
 
-def _drain(executor, recorder, timeout: float, quiet: float = 0.25) -> None:
-    """Spin until the recorder has the final RunStatus and then nothing new for ``quiet`` s (bounded in time)."""
+def _drain(executor, recorder, timeout: float, quiet: float = 0.25, settled: float | None = None,
+           image_every: int = 0) -> None:
+    """Spin until the recorder has the final RunStatus and then nothing new for ``quiet`` s (bounded in time).
+
+    ``settled``: a shorter quiet that is enough once every answer of the last cycle that follows the lockstep
+    one is in (:func:`_answers_in`: the centroids with the measurement, the guidance status with the command,
+    the image and camera info of an image cycle); a node that never sends them only costs the full ``quiet``."""
     end = time.monotonic() + timeout
     last_total, last_change = -1, time.monotonic()
     while time.monotonic() < end:
-        executor.spin_once(timeout_sec=0.02)
+        executor.spin_once(timeout_sec=0.01 if settled is not None else 0.02)
         total = sum(recorder.counts.values())
         now = time.monotonic()
         if total != last_total:
             last_total, last_change = total, now
-        elif recorder.final_status_seen and now - last_change > quiet:
+        elif recorder.final_status_seen and (now - last_change > quiet or (
+                settled is not None and now - last_change > settled and _answers_in(recorder.counts, image_every))):
             return
+
+
+def _answers_in(counts: dict[str, int], image_every: int) -> bool:
+    """Every message a cycle's stages publish after their lockstep answer is in: as many centroids as measurements,
+    guidance statuses as commands, and an image and a camera info per image cycle (``run.image_every_cycles``)."""
+    meas = counts.get(tp.MEASUREMENT, 0)
+    images = (meas - 1) // image_every + 1 if image_every > 0 and meas > 0 else 0
+    return (counts.get(tp.CENTROIDS, 0) >= meas
+            and counts.get(tp.GUIDANCE_STATUS, 0) >= counts.get(tp.THRUSTER_COMMAND, 0)
+            and counts.get(tp.CAMERA_IMAGE, 0) >= images and counts.get(tp.CAMERA_INFO, 0) >= images)
 
 
 def _write_status(recorder, result: RunResult) -> None:
@@ -403,7 +446,8 @@ def _mean(xs):
     return round(sum(xs) / len(xs), 6) if xs else None
 
 
-def _run_multi(sc, domain, bag_dir, on_status, kill_node, external=(), live=None, pace=None) -> RunResult:
+def _run_multi(sc, domain, bag_dir, on_status, kill_node, external=(), live=None, pace=None,
+               recorded: dict[str, list] | None = None) -> RunResult:
     """One process per node. Each gets the scenario on stdin and logs to an anonymous file (nothing named on disk
     unless a node fails), the domain lease's descriptor (the domain stays leased while it lives) and
     ``AVRD_PARENT_PID`` (it dies with this process). The node processes are started from the calling thread,
@@ -428,7 +472,7 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node, external=(), live=None
     interrupted = False
     result = _aborted("the graph did not start")
     try:
-        recorder = Recorder(bag_dir, context=ctx, tee=live)
+        recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded))
         executor.add_node(recorder)
         for name in Wiring.of(sc).nodes():
             if name in external:
@@ -457,7 +501,7 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node, external=(), live=None
                 result.detail = f"{result.detail} (node logs in {kept})"
         for fh in logs.values():
             fh.close()
-        _close_graph(ctx, executor, recorder, [], result)
+        _close_graph(ctx, executor, recorder, [], result, recorded)
     return result
 
 
@@ -481,7 +525,7 @@ def _watch_recorder(executor, recorder, sc, on_status, procs: dict[str, subproce
         now = time.monotonic()
         if recorder.final_status_seen:
             result = _final_result(recorder) or _aborted("no final status")
-            _drain(executor, recorder, 10.0)
+            _drain(executor, recorder, 10.0, settled=0.05, image_every=int(run_cfg.image_every_cycles))
             return result
         n = recorder.counts.get(tp.RUN_STATUS, 0)
         if n != last_seen:

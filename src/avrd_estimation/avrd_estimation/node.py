@@ -28,7 +28,7 @@ from avrd_msgs.msg import (
     VelocityIncrement,
 )
 from avrd_ros import msg_convert as mc
-from avrd_ros.node_base import LOCKSTEP_QOS, node_options, section
+from avrd_ros.node_base import LOCKSTEP_QOS, node_options, section, subscribe
 
 from .config import AttitudeFilterConfig, EstimationConfig
 from .core.filter_base import FilterStage
@@ -55,9 +55,9 @@ class FilterNode(Node):
         self.pub = self.create_publisher(out_type, out_topic, LOCKSTEP_QOS)
         self.gate = CycleGate(inputs or {"meas", "cmd"}, self._process)
         self.gate.put("cmd", 0, None)  # no command precedes cycle 0
-        self.create_subscription(NavMeasurement, tp.MEASUREMENT, lambda m: self.gate.put("meas", m.cycle, m),
+        subscribe(self, NavMeasurement, tp.MEASUREMENT, lambda m: self.gate.put("meas", m.cycle, m),
                                  LOCKSTEP_QOS)
-        self.create_subscription(ThrusterCommand, tp.THRUSTER_COMMAND,
+        subscribe(self, ThrusterCommand, tp.THRUSTER_COMMAND,
                                  lambda m: self.gate.put("cmd", m.cycle + 1, m), LOCKSTEP_QOS)
 
     def _step(self, filter_input: FilterInput, inputs: dict[str, Any]):
@@ -71,7 +71,7 @@ class FilterNode(Node):
             # refused input (gate, NaN, non-unit quaternion, bad covariance, stamp): say why, counted in the estimate
             self.get_logger().warn(f"cycle {cycle}: measurement not used: {estimate.reason} "
                                    f"({estimate.rejected_total} refused so far)", throttle_duration_sec=5.0)
-        self.pub.publish(self._to_msg(estimate))
+        self.pub.publish(mc.wire(self._to_msg, estimate))  # serialised by avrd_ros.cdr: the same message
 
 
 class PositionFilterNode(FilterNode):
@@ -83,9 +83,9 @@ class PositionFilterNode(FilterNode):
         super().__init__(tp.POSITION, scenario, stage, PositionEstimate, tp.POSITION_ESTIMATE, mc.position_to_msg,
                          context=context, inputs=wiring.position_filter_inputs())
         if wiring.rf:
-            self.create_subscription(RangeDirection, tp.RF, lambda m: self.gate.put("rf", m.cycle, m), LOCKSTEP_QOS)
+            subscribe(self, RangeDirection, tp.RF, lambda m: self.gate.put("rf", m.cycle, m), LOCKSTEP_QOS)
         if wiring.accelerometer:
-            self.create_subscription(VelocityIncrement, tp.ACCELEROMETER,
+            subscribe(self, VelocityIncrement, tp.ACCELEROMETER,
                                      lambda m: self.gate.put("accel", m.cycle, m), LOCKSTEP_QOS)
 
     def _step(self, filter_input: FilterInput, inputs: dict[str, Any]):

@@ -24,7 +24,7 @@ from avrd_msgs.msg import (
     ThrusterCommand,
 )
 from avrd_ros import msg_convert as mc
-from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section
+from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section, subscribe
 
 from .config import GuidanceConfig
 from .stage import make_guidance
@@ -49,7 +49,7 @@ class GuidanceNode(Node):
         self.gate = CycleGate(inputs, self._step)
         for name in inputs:
             msg_type, topic = _INPUTS[name]
-            self.create_subscription(msg_type, topic, lambda m, name=name: self.gate.put(name, m.cycle, m), q)
+            subscribe(self, msg_type, topic, lambda m, name=name: self.gate.put(name, m.cycle, m), q)
 
     def _step(self, cycle: int, inputs: dict[str, Any]) -> None:
         def get(name: str, convert):
@@ -58,8 +58,9 @@ class GuidanceNode(Node):
         out = self.guidance.step(GuidanceInput(
             measurement=get("meas", mc.measurement_from_msg), position=get("pos", mc.position_from_msg),
             attitude=get("att", mc.attitude_from_msg), truth=get("truth", mc.cycle_from_msg)))
-        self.pub_cmd.publish(mc.command_to_msg(out.command))
-        self.pub_status.publish(mc.guidance_status_to_msg(out.status))
+        # published serialised (avrd_ros.cdr): the same messages, without rclpy's field-by-field conversion
+        self.pub_cmd.publish(mc.wire(mc.command_to_msg, out.command))
+        self.pub_status.publish(mc.wire(mc.guidance_status_to_msg, out.status))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -42,6 +42,22 @@ run, 1000 cycles = 20 min of sim time), so a subscriber that matches late — th
 say — still receives everything published before it matched. Nothing is lost to discovery timing."""
 
 
+FAST_DECODE = os.environ.get("AVRD_FAST_DECODE", "1") != "0"
+"""Nodes decode their inputs with :mod:`avrd_ros.cdr` (``AVRD_FAST_DECODE=0``: rclpy's own messages, to compare)."""
+
+
+def subscribe(node: Node, msg_type, topic: str, callback: Callable[[Any], None], qos=LOCKSTEP_QOS):
+    """``node.create_subscription`` for a node's input: the message arrives serialised and is decoded by
+    :func:`avrd_ros.cdr.decoder` (the same field values, without rclpy building every nested default first:
+    ~0.3 ms a cycle less for the CycleTruth alone); ``callback`` gets an object with the message's attributes."""
+    if not FAST_DECODE:
+        return node.create_subscription(msg_type, topic, callback, qos)
+    from .cdr import decoder
+
+    decode = decoder(msg_type)
+    return node.create_subscription(msg_type, topic, lambda raw: callback(decode(raw)), qos, raw=True)
+
+
 def node_options(scenario: dict[str, Any]) -> dict[str, Any]:
     """Keyword arguments for ``Node(...)``: sim time on, the scenario as one JSON parameter."""
     return {
@@ -74,7 +90,7 @@ def make_executor(context):
 PARENT_PID_VAR = "AVRD_PARENT_PID"
 """Set by the runner in a node process's environment: the pid the node must die with."""
 PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
-SPIN_PERIOD_S = 0.1  # a node in its own process notices a stop request or a dead runner within this
+SPIN_PERIOD_S = 0.05  # a node in its own process notices a stop request or a dead runner within this
 
 
 def die_with_parent() -> int | None:
@@ -135,4 +151,18 @@ def run_standalone(make_node: Callable[..., Node], argv: list[str] | None = None
         node.destroy_node()
         if ctx.ok():
             rclpy.shutdown(context=ctx)
+    if parent is not None:  # started by a runner, which waits for this exit: skip the interpreter's teardown
+        _quick_exit(0)
     return 0
+
+
+def _quick_exit(code: int) -> None:
+    """Exit now, after the ROS shutdown above: flush what Python buffered, then ``os._exit`` (no module teardown,
+    no C++ static destructors: they took ~0.4 s per node process, the runner waiting on them; a node holds
+    nothing else worth saving)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)

@@ -14,6 +14,10 @@
   * discovery is unicast to 127.0.0.1: the metatraffic unicast list is set explicitly, so no multicast locator
     is created; up to 32 participants per domain are probed on loopback (a run has six: the runner and five
     nodes, more than Fast DDS's default of 4);
+  * each participant announces itself 50 times at 10 Hz (5 s) after it is created, instead of Fast DDS's 5 times
+    and then every 3 s: the node processes of a multi run come up over ~1 s, after the first ones' 5 initial
+    announcements, and the graph then waited for a periodic one (2.7 s of each multi run spent matching; now
+    ~0.1 s after the last node is up). The periodic announcement (3 s) is unchanged;
   * the ROS domain still separates runs (its ID sets the ports), the lock files of avrd_bringup.isolation
     hand the domains out.
 -->
@@ -36,6 +40,12 @@
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
+          <discovery_config>
+            <initialAnnouncements>
+              <count>50</count>
+              <period><sec>0</sec><nanosec>100000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
           <metatrafficUnicastLocatorList>
             <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
           </metatrafficUnicastLocatorList>

@@ -23,7 +23,8 @@ from avrd_common.types import VisionInput
 from avrd_common.wiring import Wiring
 from avrd_msgs.msg import AttitudeEstimate, CycleTruth, LampCentroids, NavMeasurement, PositionEstimate
 from avrd_ros import msg_convert as mc
-from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section
+from avrd_ros.cdr import encode
+from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section, subscribe
 
 from .config import VisionConfig
 from .core.camera import Camera
@@ -43,13 +44,13 @@ class VisionNode(Node):
         self.pub_info = self.create_publisher(CameraInfo, tp.CAMERA_INFO, q)
         inputs = Wiring.of(scenario).vision_inputs()
         self.gate = CycleGate(inputs, self._process)
-        self.create_subscription(CycleTruth, tp.CYCLE_TRUTH, lambda m: self.gate.put("truth", m.cycle, m), q)
+        subscribe(self, CycleTruth, tp.CYCLE_TRUTH, lambda m: self.gate.put("truth", m.cycle, m), q)
         if "prior" in inputs:  # estimate k-1 is the prior of cycle k; none before cycle 0
             self.gate.put("prior", 0, None)
-            self.create_subscription(AttitudeEstimate, tp.ATTITUDE_ESTIMATE,
+            subscribe(self, AttitudeEstimate, tp.ATTITUDE_ESTIMATE,
                                      lambda m: self.gate.put("prior", m.cycle + 1, m), q)
         self.gate.put("pos_prior", 0, None)
-        self.create_subscription(PositionEstimate, tp.POSITION_ESTIMATE,
+        subscribe(self, PositionEstimate, tp.POSITION_ESTIMATE,
                                  lambda m: self.gate.put("pos_prior", m.cycle + 1, m), q)
 
     def _process(self, cycle: int, inputs: dict[str, Any]) -> None:
@@ -57,8 +58,9 @@ class VisionNode(Node):
         prior, pos_prior = inputs.get("prior"), inputs["pos_prior"]
         out = self.stage.step(VisionInput(ci, mc.attitude_from_msg(prior) if prior is not None else None,
                                           mc.position_from_msg(pos_prior) if pos_prior is not None else None))
-        self.pub_meas.publish(mc.measurement_to_msg(out.measurement))
-        self.pub_centroids.publish(mc.centroids_to_msg(out.measurement, [f.chase.t for f in ci.flashes]))
+        # published serialised (mc.wire, avrd_ros.cdr): the same messages, without rclpy's field-by-field conversion
+        self.pub_meas.publish(mc.wire(mc.measurement_to_msg, out.measurement))
+        self.pub_centroids.publish(mc.wire(mc.centroids_to_msg, out.measurement, [f.chase.t for f in ci.flashes]))
         if out.image is not None:
             self._publish_image(out.image, ci.flashes[-1].chase.t, ci.lens)
 
@@ -66,9 +68,9 @@ class VisionNode(Node):
         ok, png = cv2.imencode(".png", image)
         if not ok:
             return
-        self.pub_image.publish(CompressedImage(header=mc.header(t, "camera"), format="mono8; png compressed",
-                                               data=png.tobytes()))
-        self.pub_info.publish(camera_info(self.stage.camera(lens), t))
+        self.pub_image.publish(encode(CompressedImage(header=mc.header(t, "camera"), format="mono8; png compressed",
+                                                      data=png.tobytes())))
+        self.pub_info.publish(encode(camera_info(self.stage.camera(lens), t)))
 
 
 def camera_info(cam: Camera, t: float) -> CameraInfo:
