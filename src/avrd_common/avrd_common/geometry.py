@@ -15,6 +15,7 @@ Frames (REP-103, right-handed, metres):
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -69,13 +70,27 @@ class ThrusterLayout:
 
     @property
     def force_matrix(self) -> np.ndarray:
-        """(3, 14): body force per unit on/off (AK2 · F1)."""
-        return (self.directions * self.forces[:, None]).T
+        """(3, 14): body force per unit on/off (AK2 · F1). A fresh array at each access (the caller may write it)."""
+        return self.matrices[0].T.copy().T  # (14, 3) rows copied, returned transposed: the layout it always had
 
     @property
     def torque_matrix(self) -> np.ndarray:
-        """(3, 14): body torque per unit on/off (AK3 · F1)."""
-        return np.cross(self.positions, self.directions * self.forces[:, None]).T
+        """(3, 14): body torque per unit on/off (AK3 · F1). A fresh array at each access (the caller may write it)."""
+        return self.matrices[1].T.copy().T
+
+    @functools.cached_property
+    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(force matrix, torque matrix), each (3, 14), computed once and read-only: for the hot paths (guidance
+        allocates and the filters propagate with them every cycle; ``np.cross`` alone costs ~10 µs a call).
+
+        The same values and memory layout (the transpose of a C-ordered (14, 3) array) as :attr:`force_matrix`
+        and :attr:`torque_matrix`, so a matrix product with either gives the same bits. The layout is frozen and
+        its arrays are never written after construction."""
+        f_rows = self.directions * self.forces[:, None]
+        t_rows = np.cross(self.positions, f_rows)
+        f_rows.flags.writeable = False
+        t_rows.flags.writeable = False
+        return f_rows.T, t_rows.T
 
 
 def thruster_layout(side_thrust: float = c.SIDE_THRUST_PHASE3, axial_thrust: float = c.AXIAL_THRUST) -> ThrusterLayout:

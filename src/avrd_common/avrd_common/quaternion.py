@@ -16,6 +16,8 @@ Conventions (MCR-84-502 §V, checked against eq [9]-[18], [22], [25]; REP-103 ax
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -24,13 +26,33 @@ Vec = NDArray[np.float64]
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
 
+def norm(v: ArrayLike) -> float:
+    """``np.linalg.norm(v)`` of a float vector (or the Frobenius norm of a matrix), bit for bit, as a float.
+
+    numpy computes it as ``sqrt(x.dot(x))`` on ``x = v.ravel(order="K")``; this does exactly that without the
+    argument handling (~3 µs a call, and the hot paths take a few hundred norms a cycle). The dot must stay numpy's:
+    OpenBLAS fuses its multiply-adds, so a sum of squares written out in Python differs in the last bit about a
+    third of the time.
+    """
+    x = np.asarray(v, dtype=float).ravel(order="K")
+    return math.sqrt(x.dot(x))
+
+
 def normalize(q: ArrayLike) -> Vec:
     """Unit quaternion, sign kept (a filter's covariance is tied to the sign it carries)."""
     q = np.asarray(q, dtype=float)
-    n = np.linalg.norm(q)
+    n = norm(q)
     if not np.isfinite(n) or n == 0.0:
         raise ValueError(f"cannot normalise quaternion {q!r}")
     return q / n
+
+
+def normalize_floats(q: list[float] | tuple[float, ...]) -> list[float]:
+    """:func:`normalize` of four floats, as floats: the norm is numpy's (:func:`norm`), each division the array's."""
+    n = norm(np.array(q, dtype=float))
+    if not math.isfinite(n) or n == 0.0:
+        raise ValueError(f"cannot normalise quaternion {q!r}")
+    return [v / n for v in q]
 
 
 def canonical(q: ArrayLike) -> Vec:
@@ -41,13 +63,21 @@ def canonical(q: ArrayLike) -> Vec:
 
 def skew(v: ArrayLike) -> Vec:
     """[v×], so that skew(a) @ b == cross(a, b) (the report's [h×] of eq [36])."""
-    x, y, z = np.asarray(v, dtype=float)
+    x, y, z = np.asarray(v, dtype=float).tolist()
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def cross(a: ArrayLike, b: ArrayLike) -> Vec:
+    """``np.cross`` of two 3-vectors, bit for bit: numpy forms each component as two products and a difference
+    (``a₁b₂ − a₂b₁``, …), elementwise, which floats reproduce exactly, without its ~8 µs of axis handling."""
+    a0, a1, a2 = np.asarray(a, dtype=float).reshape(3).tolist()
+    b0, b1, b2 = np.asarray(b, dtype=float).reshape(3).tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def tmat(q: ArrayLike) -> Vec:
     """T(q) of eq [22]: left-multiplication matrix, ``qmul(q, r) == tmat(q) @ r``."""
-    q1, q2, q3, q4 = np.asarray(q, dtype=float)
+    q1, q2, q3, q4 = np.asarray(q, dtype=float).tolist()
     return np.array(
         [
             [q4, -q3, q2, q1],
@@ -60,15 +90,20 @@ def tmat(q: ArrayLike) -> Vec:
 
 def qmul(p: ArrayLike, r: ArrayLike) -> Vec:
     """Hamilton product ``p ⊙ r``, scalar last (QMLT). Written out in scalars: it is on every hot path."""
-    p1, p2, p3, p4 = (float(x) for x in np.asarray(p, dtype=float).reshape(4))
-    r1, r2, r3, r4 = (float(x) for x in np.asarray(r, dtype=float).reshape(4))
-    return np.array(
-        [
-            p4 * r1 + r4 * p1 + p2 * r3 - p3 * r2,
-            p4 * r2 + r4 * p2 + p3 * r1 - p1 * r3,
-            p4 * r3 + r4 * p3 + p1 * r2 - p2 * r1,
-            p4 * r4 - p1 * r1 - p2 * r2 - p3 * r3,
-        ]
+    return np.array(qmul_floats(np.asarray(p, dtype=float).reshape(4).tolist(),
+                                np.asarray(r, dtype=float).reshape(4).tolist()))
+
+
+def qmul_floats(p: list[float] | tuple[float, ...],
+                r: list[float] | tuple[float, ...]) -> tuple[float, float, float, float]:
+    """:func:`qmul` on four plain floats each (the same expressions: callers that stay in floats skip two arrays)."""
+    p1, p2, p3, p4 = p
+    r1, r2, r3, r4 = r
+    return (
+        p4 * r1 + r4 * p1 + p2 * r3 - p3 * r2,
+        p4 * r2 + r4 * p2 + p3 * r1 - p1 * r3,
+        p4 * r3 + r4 * p3 + p1 * r2 - p2 * r1,
+        p4 * r4 - p1 * r1 - p2 * r2 - p3 * r3,
     )
 
 
@@ -83,7 +118,11 @@ def dcm(q: ArrayLike) -> Vec:
 
     ``A = (q4² − q·q) I + 2 q qᵀ − 2 q4 [q×]``, expanded element by element (it is called ~10⁴ times a run).
     """
-    x, y, z, w = (float(v) for v in np.asarray(q, dtype=float).reshape(4))
+    return dcm_of(*np.asarray(q, dtype=float).reshape(4).tolist())
+
+
+def dcm_of(x: float, y: float, z: float, w: float) -> Vec:
+    """:func:`dcm` of the quaternion (x, y, z, w) given as four floats (callers that hold floats skip the array)."""
     d = w * w - x * x - y * y - z * z
     return np.array(
         [
@@ -129,11 +168,24 @@ def angle_between_deg(p: ArrayLike, q: ArrayLike) -> float:
 
 def integrate_body_rate(q: ArrayLike, omega_body: ArrayLike, dt: float) -> Vec:
     """Exact attitude update for a constant body rate over dt: ``q ⊙ exp(½ ω dt)``."""
+    return np.array(integrate_body_rate_floats(q, omega_body, dt))
+
+
+def integrate_body_rate_floats(q: ArrayLike, omega_body: ArrayLike, dt: float) -> tuple[float, float, float, float]:
+    """:func:`integrate_body_rate` as four floats: the same arithmetic in the same order, on floats where it is
+    elementwise (|ω| stays numpy's, :func:`norm`; ``math.sin``/``math.cos`` are the same libm calls numpy makes
+    for a scalar float64), so the same bits without the temporary arrays (the FDI, the position filter's
+    attitude track and RPY call it several times a cycle)."""
     w = np.asarray(omega_body, dtype=float)
-    angle = np.linalg.norm(w) * dt
+    n = norm(w)
+    angle = n * dt
+    pq = np.asarray(q, dtype=float).reshape(4).tolist()
     if abs(angle) < 1e-15:
-        dq = IDENTITY.copy()
-    else:
-        axis = w / np.linalg.norm(w)
+        return qmul_floats(pq, (0.0, 0.0, 0.0, 1.0))
+    if not math.isfinite(angle):  # numpy's sin(±inf) is nan (math.sin raises): keep the array form
+        axis = w / n
         dq = np.concatenate([axis * np.sin(angle / 2.0), [np.cos(angle / 2.0)]])
-    return qmul(q, dq)
+        return qmul_floats(pq, dq.tolist())
+    wx, wy, wz = w.reshape(3).tolist()
+    s = math.sin(angle / 2.0)
+    return qmul_floats(pq, (wx / n * s, wy / n * s, wz / n * s, math.cos(angle / 2.0)))

@@ -89,11 +89,43 @@ def rk2_attitude_step(q: ArrayLike, angular_momentum: ArrayLike, inv_inertia_dia
     q' = q_t (``"heun"``, a true second-order step) or q' = q (``"as_printed"``: eq [5] as the OCR prints it).
     """
     q = np.asarray(q, dtype=float)
+    fast = _rk2_operands(q, angular_momentum, inv_inertia_diag)
+    if fast is not None:
+        lv, inv = fast
+        return np.array(_rk2_step_floats(q.tolist(), lv, inv, dt, form == "heun"))
+    # the array form (what _rk2_step_floats computes on floats), for shapes numpy would broadcast
     k1 = qt.qmul(q, np.append(0.5 * body_rate(q, angular_momentum, inv_inertia_diag), 0.0)) * dt  # [3]
     q_t = qt.normalize(q + k1)  # [4]
     front = q_t if form == "heun" else q
     k2 = qt.qmul(front, np.append(0.5 * body_rate(q_t, angular_momentum, inv_inertia_diag) * dt, 0.0))  # [5]
     return qt.normalize(q + 0.5 * (k1 + k2))  # [6]
+
+
+def _rk2_operands(q: Vec, angular_momentum: ArrayLike,
+                  inv_inertia_diag: ArrayLike) -> tuple[Vec, tuple[float, float, float]] | None:
+    """(L as a float array, I⁻¹ as three floats) when :func:`_rk2_step_floats` applies (q (4,), L (3,), I⁻¹ (3,) or a
+    scalar), else None."""
+    lv = np.asarray(angular_momentum, dtype=float)
+    inv_arr = np.asarray(inv_inertia_diag, dtype=float)
+    if q.shape != (4,) or lv.shape != (3,) or inv_arr.shape not in ((), (3,)):
+        return None
+    i1, i2, i3 = inv_arr.tolist() if inv_arr.shape else (float(inv_arr),) * 3
+    return lv, (i1, i2, i3)
+
+
+def _rk2_step_floats(q: list[float], lv: Vec, inv: tuple[float, float, float], dt: float,
+                     heun: bool) -> list[float]:
+    """:func:`rk2_attitude_step` with the elementwise arithmetic on floats: the same operations in the same order
+    as the array form (so the same bits), without its dozen temporary arrays (SETGOL predicts up to 20 s ahead in
+    ten steps every cycle). ω = I⁻¹ (A(q) L) keeps numpy's matrix product, whose multiply-adds BLAS fuses."""
+    i1, i2, i3 = inv
+    w1, w2, w3 = (qt.dcm_of(*q) @ lv).tolist()
+    k1 = [v * dt for v in qt.qmul_floats(q, (0.5 * (i1 * w1), 0.5 * (i2 * w2), 0.5 * (i3 * w3), 0.0))]  # [3]
+    q_t = qt.normalize_floats([a + b for a, b in zip(q, k1, strict=True)])  # [4]
+    w1, w2, w3 = (qt.dcm_of(*q_t) @ lv).tolist()
+    k2 = qt.qmul_floats(q_t if heun else q,
+                        (0.5 * (i1 * w1) * dt, 0.5 * (i2 * w2) * dt, 0.5 * (i3 * w3) * dt, 0.0))  # [5]
+    return qt.normalize_floats([a + 0.5 * (b + c) for a, b, c in zip(q, k1, k2, strict=True)])  # [6]
 
 
 def predict_attitude(q: ArrayLike, angular_momentum: ArrayLike, inv_inertia_diag: ArrayLike, horizon: float,
@@ -104,6 +136,13 @@ def predict_attitude(q: ArrayLike, angular_momentum: ArrayLike, inv_inertia_diag
         return q
     n = max(1, math.ceil(horizon / max_step))
     h = horizon / n
+    fast = _rk2_operands(q, angular_momentum, inv_inertia_diag)
+    if fast is not None:  # the steps on floats (rk2_attitude_step's fast path, without the array between steps)
+        lv, inv = fast
+        ql = q.tolist()
+        for _ in range(n):
+            ql = _rk2_step_floats(ql, lv, inv, h, True)
+        return np.array(ql)
     for _ in range(n):
         q = rk2_attitude_step(q, angular_momentum, inv_inertia_diag, h)
     return q

@@ -38,7 +38,7 @@ from avrd_common.rigid_body import Rk2Form
 
 def cmpcd(q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """CMPCD: C (4×3) of eq [9] and D (4, 3, 3) = D₁…D₄ of eq [10]-[13]."""
-    q1, q2, q3, q4 = np.asarray(q, dtype=float)
+    q1, q2, q3, q4 = np.asarray(q, dtype=float).tolist()  # floats: the same values, arrays built faster
     cm = np.array([[q4, -q3, q2], [q3, q4, -q1], [-q2, q1, q4], [-q1, -q2, -q3]])
     d = np.array(
         [
@@ -53,7 +53,7 @@ def cmpcd(q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
 
 def omega_matrix(w: ArrayLike) -> np.ndarray:
     """Ω of eq [16]: ``q ⊙ [ω; 0] == Ω q``."""
-    w1, w2, w3 = np.asarray(w, dtype=float)
+    w1, w2, w3 = np.asarray(w, dtype=float).tolist()
     return np.array([[0.0, w3, -w2, w1], [-w3, 0.0, w1, w2], [w2, -w1, 0.0, w3], [-w1, -w2, -w3, 0.0]])
 
 

@@ -55,14 +55,14 @@ def xform(p: np.ndarray, t: np.ndarray, inverse: bool = False) -> np.ndarray:
 def _renormalise(xs_q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit q* from the updated body-frame quaternion and the 4×4 Jacobian N of that map."""
     v = xs_q[:3]
-    nv = float(np.linalg.norm(v))
+    nv = qt.norm(v)
     if nv <= _REBUILD_LIMIT:
         q4 = math.sqrt(1.0 - nv * nv)
         n = np.zeros((4, 4))
         n[:3, :3] = np.eye(3)
         n[3, :3] = -v / q4
         return np.append(v, q4), n
-    norm = float(np.linalg.norm(xs_q))
+    norm = qt.norm(xs_q)
     q = xs_q / norm
     return q, (np.eye(4) - np.outer(q, q)) / norm
 
@@ -173,7 +173,7 @@ class AttitudeFilterStage(FilterStage[AttitudeEstimate]):
             x, p, nis, _ = incrpa(self._x, self._p, meas.target_attitude, r, cfg.norm_variance_floor)
         except (np.linalg.LinAlgError, ValueError) as exc:
             return self._refuse(meas, f"update failed ({exc})")
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))):
+        if not (np.isfinite(x).all() and np.isfinite(p).all()):
             return self._refuse(meas, "update produced non-finite values")
         if cfg.gate_enabled and nis > self._gate:
             if self._gated(self._innovation_vector(meas.target_attitude), r[:3, :3]):
@@ -234,7 +234,7 @@ class AttitudeFilterStage(FilterStage[AttitudeEstimate]):
         x, p = dyn.prpesa(
             self._x, self._p, te - self.epoch, self._inertia_inv, self._q, self.config.max_step_s, self.config.rk2_form
         )
-        if np.all(np.isfinite(x)) and np.all(np.isfinite(p)):
+        if np.isfinite(x).all() and np.isfinite(p).all():
             self._x, self._p = x, p
         else:  # cannot happen with finite inputs; keep the state and say so
             self._rejected += 1

@@ -124,7 +124,7 @@ def rf_measurement(rf: RangeDirection, rot_primary_from_body: np.ndarray,
                    attitude_sigma_rad: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """The RF aid as a chase-position measurement (module docstring): z = −ρ A_cᵀ u and its R (primary frame)."""
     u = np.asarray(rf.direction_body, dtype=float)
-    d = rot_primary_from_body @ (u / np.linalg.norm(u))
+    d = rot_primary_from_body @ (u / qt.norm(u))
     rho = float(rf.range_m)
     dd = np.outer(d, d)
     r = rf.range_sigma_m**2 * dd + rho * rho * (rf.direction_sigma_rad**2 + attitude_sigma_rad**2) * (np.eye(3) - dd)
@@ -145,7 +145,7 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
         if not isinstance(initial_mass, (int, float)) or not math.isfinite(initial_mass) or initial_mass <= 0:
             raise ValueError(f"initial_mass must be a positive finite mass, got {initial_mass!r}")
         fm = np.asarray(layout.force_matrix, dtype=float)
-        if fm.shape != (3, N_THRUSTERS) or not np.all(np.isfinite(fm)):
+        if fm.shape != (3, N_THRUSTERS) or not np.isfinite(fm).all():
             raise ValueError(f"layout.force_matrix must be a finite (3, {N_THRUSTERS}) array, got {fm.shape}")
         self.config = config
         self.layout = layout
@@ -218,7 +218,7 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
         elif not reason and abs(t - self.epoch) > tol:
             reason = f"rf: stamp {t:.6f} s is not the epoch {self.epoch:.6f} s"
         elif not reason and (rho <= 0.0 or s_r <= 0.0 or s_d < 0.0
-                             or float(np.linalg.norm(rf.direction_body)) == 0.0):
+                             or qt.norm(rf.direction_body) == 0.0):
             reason = "rf: range, sigmas or direction out of range"
         elif not reason and self._imu is None:
             reason = "rf: no IMU attitude yet"
@@ -233,7 +233,7 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
             res = incorp(self._x, self._p, z, r, self._gate)
         except (np.linalg.LinAlgError, ValueError) as exc:
             res = UpdateResult(self._x, self._p, float("nan"), False, f"update failed ({exc})")
-        if not res.accepted or not (np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.p))):
+        if not res.accepted or not (np.isfinite(res.x).all() and np.isfinite(res.p).all()):
             self._rejected += 1
             note = f"rf rejected: {res.reason or 'non-finite values'}"
             return dataclasses.replace(video, rejected_total=self._rejected,
@@ -268,7 +268,7 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
                                       f"recovered: position re-initialised from {self._rejections.needed} consistent "
                                       f"gated measurements (last {res.reason})")
             return self._refuse(meas, res.reason, res.nis)
-        if not (np.all(np.isfinite(res.x)) and np.all(np.isfinite(res.p))):
+        if not (np.isfinite(res.x).all() and np.isfinite(res.p).all()):
             return self._refuse(meas, "update produced non-finite values", res.nis)
         self._x, self._p = res.x, res.p
         self._accepted()
@@ -339,13 +339,13 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
         self._rot = qt.dcm(q).T
         rate = np.asarray(getattr(imu, "rate_body", np.zeros(3)), dtype=float)
         t = float(getattr(imu, "t", self.epoch))
-        self._imu = (t, q, rate if rate.shape == (3,) and np.all(np.isfinite(rate)) else np.zeros(3))
+        self._imu = (t, q, rate if rate.shape == (3,) and np.isfinite(rate).all() else np.zeros(3))
 
     def _check_command(self, command: ThrusterCommand) -> str:
         reason = check_vector(getattr(command, "durations", None), N_THRUSTERS, "durations")
         if reason:
             return reason
-        if np.any(np.asarray(command.durations, dtype=float) < 0.0):
+        if (np.asarray(command.durations, dtype=float) < 0.0).any():
             return "negative duration"
         try:
             t = float(command.t)
@@ -366,7 +366,7 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
             if d <= 0.0:
                 continue
             f_body = self._force[:, j].copy()
-            mag = float(np.linalg.norm(f_body))
+            mag = qt.norm(f_body)
             if self._rot is not None:
                 s_att = 0.0
                 if cfg.rotation_aware and self._imu is not None:  # the attitude's uncertainty at mid-firing
@@ -380,7 +380,7 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
             else:
                 cov, known = mag * mag * (1.0 + self._sigmas[j] ** 2) * np.eye(3), False
             out.append(propes.Firing((self._serial, j), t, t + float(d), f_body, mag, cov, known,
-                                     self.layout.torque_matrix[:, j].copy()))
+                                     self.layout.matrices[1][:, j].copy()))
         return out
 
     def _propagate(self, firings: list[propes.Firing], te: float) -> None:
@@ -435,8 +435,8 @@ class PositionFilterStage(FilterStage[PositionEstimate]):
             x, p = self._fuse_accel(res.x, p[:6, :6], q_thrust, ta, te)
             keep = []
         idx = list(range(6)) + [6 + 3 * i + d for i in keep for d in range(3)]
-        p = p[np.ix_(idx, idx)]
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(p))):
+        p = p[idx][:, idx]  # p[np.ix_(idx, idx)], the same copy, without ix_'s ~10 µs
+        if not (np.isfinite(x).all() and np.isfinite(p).all()):
             self._rejected += 1
             self._add_note("propagation produced non-finite values; state kept")
             return

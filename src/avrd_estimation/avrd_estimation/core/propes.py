@@ -64,7 +64,7 @@ def firing_error_cov(force_body: np.ndarray, rel_sigma: float, misalignment_rad:
 
     σ_mis: the thruster's own direction error; σ_θ: the chase attitude's uncertainty while it fires.
     """
-    f = float(np.linalg.norm(force_body))
+    f = qt.norm(force_body)
     if f == 0.0:
         return np.zeros((3, 3))
     d = force_body / f
@@ -97,48 +97,60 @@ class AttitudeTrack:
             alpha = inv_i * tau
             self._knots.append((a, q, w, alpha))
             w_b = w + alpha * (b - a)
-            q = qt.normalize(qt.integrate_body_rate(q, 0.5 * (w + w_b), b - a))
+            q = np.array(qt.normalize_floats(qt.integrate_body_rate_floats(q, 0.5 * (w + w_b), b - a)))
             w = w_b
         self._knots.append((cuts[-1], q, w, np.zeros(3)))
 
     def attitude(self, t: float) -> np.ndarray:
         """q(t), t within the interval (held beyond its ends)."""
+        return np.array(self._attitude_floats(t))
+
+    def _attitude_floats(self, t: float) -> list[float]:
+        """:meth:`attitude` as four floats (the same arithmetic: quaternion.integrate_body_rate_floats)."""
         k = max(i for i, kn in enumerate(self._knots) if kn[0] <= t + 1e-12) if t >= self.t0 else 0
         ta, q, w, alpha = self._knots[k]
         h = max(t - ta, 0.0) if k < len(self._knots) - 1 else 0.0
-        return qt.normalize(qt.integrate_body_rate(q, w + 0.5 * alpha * h, h))
+        return qt.normalize_floats(qt.integrate_body_rate_floats(q, w + 0.5 * alpha * h, h))
 
     def rotation(self, t: float) -> np.ndarray:
         """A_cᵀ(t): primary-from-body."""
-        return qt.dcm(self.attitude(t)).T
+        return qt.dcm_of(*self._attitude_floats(t)).T
 
 
 def gravity_gradient_matrix(t: float, mean_motion: float, orbit_epoch: float = 0.0) -> np.ndarray:
     """G(t) = n² (3 R̂ R̂ᵀ − I), R̂(t) = cos(n t') ẑ + sin(n t') x̂: a_gg = G r (primary frame)."""
     ang = mean_motion * (t - orbit_epoch)
-    r_hat = np.array([math.sin(ang), 0.0, math.cos(ang)])
-    return mean_motion**2 * (3.0 * np.outer(r_hat, r_hat) - I3)
+    r_hat = (math.sin(ang), 0.0, math.cos(ang))
+    n2 = mean_motion**2
+    # n² (3 (r̂ r̂ᵀ)_ij − δ_ij) element by element: numpy's outer product, scaling and difference are elementwise, so
+    # floats give the same bits (signed zeros included) without five temporary arrays (≈ 4 pieces a cycle)
+    return np.array([[n2 * (3.0 * (ri * rj) - (1.0 if i == j else 0.0)) for j, rj in enumerate(r_hat)]
+                     for i, ri in enumerate(r_hat)])
 
 
 def discretize(h: float, g: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """Φ (6×6) and Γ (6×3, response to a constant acceleration) of ṙ = v, v̇ = G r + a over h."""
-    phi = np.eye(6)
-    gam = np.zeros((6, 3))
     if g is None:
+        phi = np.eye(6)
+        gam = np.zeros((6, 3))
         phi[:3, 3:] = h * I3
         gam[:3] = 0.5 * h * h * I3
         gam[3:] = h * I3
         return phi, gam
-    g2 = g @ g
-    cm = I3 + g * (h**2 / 2) + g2 * (h**4 / 24)
-    sm = h * I3 + g * (h**3 / 6) + g2 * (h**5 / 120)
-    phi[:3, :3] = cm
-    phi[:3, 3:] = sm
-    phi[3:, :3] = g @ sm
-    phi[3:, 3:] = cm
-    gam[:3] = (h**2 / 2) * I3 + g * (h**4 / 24) + g2 * (h**6 / 720)
-    gam[3:] = sm
-    return phi, gam
+    # C = I + G h²/2 + G² h⁴/24, S = h I + G h³/6 + G² h⁵/120, ∫S = I h²/2 + G h⁴/24 + G² h⁶/720, element by element
+    # on floats (the array expressions are elementwise: the same bits); the products G G and G S stay numpy's
+    c2, c3, c4, c5, c6 = h**2 / 2, h**3 / 6, h**4 / 24, h**5 / 120, h**6 / 720
+    gl, g2l = g.tolist(), (g @ g).tolist()
+    eye = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    cm = [[e + a * c2 + b * c4 for e, a, b in zip(er, gr, g2r, strict=True)]
+          for er, gr, g2r in zip(eye, gl, g2l, strict=True)]
+    sm = [[h * e + a * c3 + b * c5 for e, a, b in zip(er, gr, g2r, strict=True)]
+          for er, gr, g2r in zip(eye, gl, g2l, strict=True)]
+    gs = (g @ np.array(sm)).tolist()
+    top = [[c2 * e + a * c4 + b * c6 for e, a, b in zip(er, gr, g2r, strict=True)]
+           for er, gr, g2r in zip(eye, gl, g2l, strict=True)]
+    phi = np.array([cm[0] + sm[0], cm[1] + sm[1], cm[2] + sm[2], gs[0] + cm[0], gs[1] + cm[1], gs[2] + cm[2]])
+    return phi, np.array(top + sm)
 
 
 @dataclass

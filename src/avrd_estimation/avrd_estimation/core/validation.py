@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from avrd_common import quaternion as qt
+
 
 def check_vector(v: object, n: int, name: str) -> str:
     """A finite float vector of length ``n``."""
@@ -16,7 +18,7 @@ def check_vector(v: object, n: int, name: str) -> str:
         return f"{name} is not numeric"
     if a.shape != (n,):
         return f"{name} has shape {a.shape}, expected ({n},)"
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         return f"{name} contains NaN or inf"
     return ""
 
@@ -26,7 +28,7 @@ def check_unit_quaternion(q: object, tol: float, name: str = "quaternion") -> st
     reason = check_vector(q, 4, name)
     if reason:
         return reason
-    n = float(np.linalg.norm(np.asarray(q, dtype=float)))
+    n = qt.norm(np.asarray(q, dtype=float))
     if abs(n - 1.0) > tol:
         return f"{name} is not unit (|q| = {n:.6g}, tolerance {tol:g})"
     return ""
@@ -40,10 +42,10 @@ def check_spd(m: object, n: int, name: str, rel_sym_tol: float = 1e-9) -> str:
         return f"{name} is not numeric"
     if a.shape != (n, n):
         return f"{name} has shape {a.shape}, expected ({n}, {n})"
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         return f"{name} contains NaN or inf"
-    scale = float(np.max(np.abs(a))) or 1.0
-    if np.max(np.abs(a - a.T)) > rel_sym_tol * scale:
+    scale = float(np.abs(a).max()) or 1.0
+    if np.abs(a - a.T).max() > rel_sym_tol * scale:
         return f"{name} is not symmetric"
     try:
         np.linalg.cholesky(0.5 * (a + a.T))

@@ -30,6 +30,7 @@ the linear program then finds the same fuel for requests within one channel and 
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Collection
 
 import numpy as np
@@ -44,7 +45,8 @@ from .channels import ROLL_MINUS, ROLL_PLUS, X_MINUS, X_PLUS, Y_YAW, Z_PITCH
 
 def _unit(layout: ThrusterLayout, j: int, axis_f: int, axis_t: int) -> tuple[float, float]:
     """Force along ``axis_f`` and torque about ``axis_t`` of thruster j firing alone (N, N·m)."""
-    return float(layout.force_matrix[axis_f, j]), float(layout.torque_matrix[axis_t, j])
+    force_matrix, torque_matrix = layout.matrices
+    return float(force_matrix[axis_f, j]), float(torque_matrix[axis_t, j])
 
 
 def _shared_channel(
@@ -80,23 +82,28 @@ def impulse_durations(
     jf = np.asarray(force_impulse, dtype=float).reshape(3)
     ht = np.asarray(torque_impulse, dtype=float).reshape(3)
     d = np.zeros(N_THRUSTERS)
-    if not (np.all(np.isfinite(jf)) and np.all(np.isfinite(ht))) or max_pulse <= 0.0:
+    # the channel rule on plain floats (the same divisions and comparisons as on the array's elements: the same
+    # durations, without numpy's per-element overhead; guidance allocates twice a cycle)
+    jx, jy, jz = jf.tolist()
+    hx, hy, hz = ht.tolist()
+    if not all(math.isfinite(v) for v in (jx, jy, jz, hx, hy, hz)) or max_pulse <= 0.0:
         return d
     if excluded:
         return general_durations(jf, ht, layout, max_pulse, min_pulse, excluded)
     channels: list[dict[int, float]] = []
-    fx_plus = float(layout.force_matrix[0, X_PLUS])
-    fx_minus = -float(layout.force_matrix[0, X_MINUS])
-    if jf[0] > 0 and fx_plus > 0:
-        channels.append({X_PLUS: jf[0] / fx_plus})
-    elif jf[0] < 0 and fx_minus > 0:
-        channels.append({X_MINUS: -jf[0] / fx_minus})
-    channels.append(_shared_channel(Y_YAW, layout, 1, 2, jf[1], ht[2]))
-    channels.append(_shared_channel(Z_PITCH, layout, 2, 1, jf[2], ht[1]))
-    pair = ROLL_PLUS if ht[0] > 0 else ROLL_MINUS
-    couple = abs(float(layout.torque_matrix[0, pair[0]] + layout.torque_matrix[0, pair[1]]))
-    if ht[0] != 0.0 and couple > 0.0:
-        t = abs(ht[0]) / couple
+    force_matrix, torque_matrix = layout.matrices  # read-only, built once (the properties copy)
+    fx_plus = float(force_matrix[0, X_PLUS])
+    fx_minus = -float(force_matrix[0, X_MINUS])
+    if jx > 0 and fx_plus > 0:
+        channels.append({X_PLUS: jx / fx_plus})
+    elif jx < 0 and fx_minus > 0:
+        channels.append({X_MINUS: -jx / fx_minus})
+    channels.append(_shared_channel(Y_YAW, layout, 1, 2, jy, hz))
+    channels.append(_shared_channel(Z_PITCH, layout, 2, 1, jz, hy))
+    pair = ROLL_PLUS if hx > 0 else ROLL_MINUS
+    couple = abs(float(torque_matrix[0, pair[0]] + torque_matrix[0, pair[1]]))
+    if hx != 0.0 and couple > 0.0:
+        t = abs(hx) / couple
         channels.append({pair[0]: t, pair[1]: t})
     for ch in channels:
         if not ch:
@@ -127,7 +134,7 @@ def general_durations(
     use = np.array([j for j in range(N_THRUSTERS) if j not in set(excluded)], dtype=int)
     if use.size == 0 or not np.any(want):
         return d
-    b = np.vstack([layout.force_matrix, layout.torque_matrix])[:, use]
+    b = np.vstack(layout.matrices)[:, use]
     # rows in seconds of one side thruster (force) and of one side thruster at the arm (torque): comparable units
     f_side = float(np.median(layout.forces))
     arm = float(np.max(np.abs(layout.positions)))

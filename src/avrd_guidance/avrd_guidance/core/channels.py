@@ -34,4 +34,5 @@ def net_force_torque(on: np.ndarray, layout: ThrusterLayout) -> tuple[np.ndarray
     on = np.asarray(on, dtype=float)
     if on.shape != (N_THRUSTERS,):
         raise ValueError(f"expected {N_THRUSTERS} thruster values, got shape {on.shape}")
-    return layout.force_matrix @ on, layout.torque_matrix @ on
+    force_matrix, torque_matrix = layout.matrices
+    return force_matrix @ on, torque_matrix @ on

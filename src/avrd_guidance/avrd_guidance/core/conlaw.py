@@ -29,6 +29,7 @@ from typing import Literal
 
 import numpy as np
 
+from avrd_common import quaternion as qt
 from avrd_common import rigid_body as rb
 
 from ..config import GuidanceConfig
@@ -98,7 +99,7 @@ def translation_control(
     else:
         err_b = np.where(np.abs(err_b) > box, err_b, 0.0)
         v_cmd = a_c.T @ (err_b / config.desired_time_s)
-        speed = float(np.linalg.norm(v_cmd))
+        speed = qt.norm(v_cmd)
         wanted = min(speed, speed_cap(tip_distance, config))
         if final_approach:
             wanted = max(wanted, floor)
@@ -143,12 +144,33 @@ def attitude_control(
     db_r = np.radians(config.att_rate_deadband_deg_s)
     w_max = np.radians(config.att_rate_max_deg_s) if rate_max is None else np.asarray(rate_max, dtype=float)
     tau = config.att_time_constant_s if time_constant_s is None else float(time_constant_s)
-    outside = np.abs(e) > db_e
-    w_cmd = np.where(outside, -np.clip(e / tau, -w_max, w_max), 0.0)
-    dw = w_cmd - ed
-    quiet = (~outside & (np.abs(ed) <= db_r)) | (np.abs(dw) <= db_r)
-    dw = np.where(quiet, 0.0, dw)
+    if e.shape == ed.shape == (3,) and np.ndim(w_max) == 0:  # per axis on floats: the same bits, a third the time
+        lim = float(w_max)
+        out = []
+        for ei, edi in zip(e.tolist(), ed.tolist(), strict=True):
+            outside = abs(ei) > db_e
+            w_cmd = -_clip(ei / tau, -lim, lim) if outside else 0.0
+            dwi = w_cmd - edi
+            quiet = (not outside and abs(edi) <= db_r) or abs(dwi) <= db_r
+            out.append(0.0 if quiet else dwi)
+        return np.asarray(inertia_diag, dtype=float) * np.array(out)
+    outside_a = np.abs(e) > db_e
+    w_cmd_a = np.where(outside_a, -np.clip(e / tau, -w_max, w_max), 0.0)
+    dw = w_cmd_a - ed
+    quiet_a = (~outside_a & (np.abs(ed) <= db_r)) | (np.abs(dw) <= db_r)
+    dw = np.where(quiet_a, 0.0, dw)
     return np.asarray(inertia_diag, dtype=float) * dw
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """``np.clip`` of one float, as numpy's float loop does it (NaN kept; max(x, lo) then min(·, hi), each keeping
+    its second operand on a tie, so signed zeros come out as numpy's)."""
+    if x != x:
+        return x
+    y = x if x > lo else lo
+    if y != y:
+        return y
+    return y if y < hi else hi
 
 
 def attitude_control_quanta(errors: np.ndarray, error_rates: np.ndarray, inertia_diag: np.ndarray,

@@ -78,13 +78,20 @@ def _finite_array(x: object, shape: tuple[int, ...]) -> np.ndarray | None:
         a = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
         return None
-    return a if a.shape == shape and np.all(np.isfinite(a)) else None
+    return a if a.shape == shape and bool(np.isfinite(a).all()) else None
 
 
 def _pd(cov: object, n: int) -> np.ndarray | None:
-    """The covariance if finite, (nearly) symmetric and positive definite, else None."""
+    """The covariance if finite, (nearly) symmetric and positive definite, else None.
+
+    Symmetric: ``np.allclose(p, p.T, rtol=1e-6, atol=1e-9 max(1, max|p|))``, written as the test it makes on finite
+    values, |p − pᵀ| ≤ atol + rtol |pᵀ| everywhere (the same verdict without allclose's ~25 µs of argument handling;
+    it runs twice a cycle)."""
     p = _finite_array(cov, (n, n))
-    if p is None or not np.allclose(p, p.T, rtol=1e-6, atol=1e-9 * max(1.0, float(np.abs(p).max()))):
+    if p is None:
+        return None
+    pt = p.T
+    if not bool((np.abs(p - pt) <= 1e-9 * max(1.0, float(np.abs(p).max())) + 1e-6 * np.abs(pt)).all()):
         return None
     try:
         np.linalg.cholesky(0.5 * (p + p.T))
@@ -141,21 +148,21 @@ class PaperGuidance:
         """(q_t, L, epoch) or a hold reason."""
         if self.profile == "phase2":
             q_raw = _finite_array(meas.target_attitude, (4,))
-            if meas.valid and q_raw is not None and np.linalg.norm(q_raw) > 0.0:
-                self._raw_q_t = q_raw / np.linalg.norm(q_raw)
+            if meas.valid and q_raw is not None and qt.norm(q_raw) > 0.0:
+                self._raw_q_t = q_raw / qt.norm(q_raw)
             if self._raw_q_t is None:
                 return "no valid target attitude measurement yet"
             return self._raw_q_t, np.zeros(3), float("nan")
         if att is None:
             return "no attitude estimate (phase3 needs the attitude filter)"
         x = _finite_array(att.state, (7,))
-        if x is None or np.linalg.norm(x[:4]) == 0.0:
+        if x is None or qt.norm(x[:4]) == 0.0:
             return "attitude estimate is not finite"
         if _pd(att.cov, 7) is None:
             return "attitude covariance is not positive definite"
         if not att.valid:
             return f"attitude estimate invalid: {att.reason}"
-        return x[:4] / np.linalg.norm(x[:4]), x[4:], float(att.t)
+        return x[:4] / qt.norm(x[:4]), x[4:], float(att.t)
 
     # --- one decision cycle -----------------------------------------------------------------------
     def step(self, inputs: GuidanceInput) -> GuidanceOutput:
@@ -181,13 +188,13 @@ class PaperGuidance:
         p = _pd(pos.cov, 6)
         if p is None:
             return self._hold(cycle, t_cmd, "position covariance is not positive definite")
-        lens = lens_for_range(float(np.linalg.norm(state[:3])), self.config)
+        lens = lens_for_range(float(qt.norm(state[:3])), self.config)
         if not pos.valid:
             return self._hold(cycle, t_cmd, f"position estimate invalid: {pos.reason}", lens)
         if not np.isfinite(t_cmd) or not np.isfinite(pos.t):
             return self._hold(cycle, t_cmd, "non-finite time", lens)
         if meas.imu is not None and _finite_array(meas.imu.attitude, (4,)) is not None \
-                and _finite_array(meas.imu.rate_body, (3,)) is not None and np.linalg.norm(meas.imu.attitude) > 0:
+                and _finite_array(meas.imu.rate_body, (3,)) is not None and qt.norm(meas.imu.attitude) > 0:
             self._imu = meas.imu
         if self._imu is None:
             return self._hold(cycle, t_cmd, "no IMU sample yet", lens)
@@ -206,7 +213,8 @@ class PaperGuidance:
         dv = unseen_dv(self._last, self.layout, pos.t, t_cmd, a_c, self.mass)
         x_cmd = state[:3] + state[3:] * dt + 0.5 * dv * dt
         v_cmd = state[3:] + dv
-        phi = np.block([[np.eye(3), dt * np.eye(3)], [np.zeros((3, 3)), np.eye(3)]])
+        phi = np.eye(6)  # [[I, Δt I], [0, I]], as np.block built it (same values, C order), for a tenth of the time
+        phi[:3, 3:] = dt * np.eye(3)
         p_cmd = (phi @ p @ phi.T)[:3, :3]
         if isinstance(tgt, str):  # the target's attitude is not known (well enough): acquisition, never a guess
             know = Knowledge(x_cmd, v_cmd, q_c, w_c, self.mass, qt.IDENTITY, np.zeros(3), np.zeros(3), p_cmd,
@@ -216,7 +224,7 @@ class PaperGuidance:
             return self._command(cycle, t_cmd, durations, status, meas, x_cmd)
         q_t, l_t, t_att = tgt
 
-        centre = self.profile == "phase2" or centres_aid(float(np.linalg.norm(x_cmd)), self.config)
+        centre = self.profile == "phase2" or centres_aid(float(qt.norm(x_cmd)), self.config)
         if self.profile == "phase3":
             q_t_epoch = predict_attitude_rk2(q_t, l_t, self._inv_i_t, pos.t - t_att) if pos.t > t_att else q_t
             w_t_epoch = target_body_rate(q_t_epoch, l_t, self._inv_i_t)
@@ -242,7 +250,7 @@ class PaperGuidance:
                  meas: NavMeasurement, x_cmd: np.ndarray) -> GuidanceOutput:
         durations = np.clip(durations, 0.0, c.CYCLE_DT)
         self.mass -= c.FUEL_PER_IMPULSE * float(self.layout.forces @ durations)
-        lens = lens_for_range(float(np.linalg.norm(x_cmd)), self.config)
+        lens = lens_for_range(float(qt.norm(x_cmd)), self.config)
         cmd = ThrusterCommand(cycle, t_cmd, durations, lens, status.mode)
         status.cycle, status.t, status.profile = cycle, t_cmd, self.profile
         status.measurement_valid, status.mass_kg = bool(meas.valid), self.mass

@@ -20,9 +20,10 @@ Choices (the seed has no MODGOL body):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import cast
 
 import numpy as np
+
+from avrd_common import quaternion as qt
 
 
 @dataclass
@@ -43,16 +44,16 @@ def closest_interior_approach(start: np.ndarray, goal: np.ndarray, center: np.nd
     s = float((center - start) @ d) / dd
     if s <= 0.0 or s >= 1.0:
         return float("inf")
-    return float(np.linalg.norm(start + s * d - center))
+    return qt.norm(start + s * d - center)
 
 
 def _plane_basis(u: np.ndarray, toward: np.ndarray) -> np.ndarray:
     """Unit w ⟂ u in the plane of u and ``toward``, pointing toward it (deterministic when degenerate)."""
     w = toward - (toward @ u) * u
-    if np.linalg.norm(w) < 1e-9 * max(1.0, cast(float, np.linalg.norm(toward))):
+    if qt.norm(w) < 1e-9 * max(1.0, qt.norm(toward)):
         axis = np.eye(3)[int(np.argmin(np.abs(u)))]
         w = axis - (axis @ u) * u
-    return w / np.linalg.norm(w)
+    return w / qt.norm(w)
 
 
 def modify_goal(
@@ -70,7 +71,7 @@ def modify_goal(
     if not closest < safe_radius:
         return ModGoal(goal.copy(), False, closest)
     p = start - o
-    rp = float(np.linalg.norm(p))
+    rp = qt.norm(p)
     if rp < 1e-9:
         return ModGoal(goal.copy(), False, closest)
     u = p / rp

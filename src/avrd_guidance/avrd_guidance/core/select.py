@@ -131,18 +131,18 @@ def whole_interval_firing(force_impulse: np.ndarray, torque_impulse: np.ndarray,
     ht = np.asarray(torque_impulse, dtype=float).reshape(3)
     if not (np.all(np.isfinite(jf)) and np.all(np.isfinite(ht))) or interval_s <= 0.0:
         return np.zeros(N_THRUSTERS)
-    fx = float(layout.force_matrix[0, X_PLUS]) * interval_s
+    fx = float(layout.matrices[0][0, X_PLUS]) * interval_s
     fdir = [0, 0, 0]
     tdir = [0, 0, 0]
     if fx > 0.0 and abs(jf[0]) > 0.5 * fx:
         fdir[0] = int(np.sign(jf[0]))
     for (axis_f, axis_t, table) in ((1, 2, Y_YAW), (2, 1, Z_PITCH)):
         j_pp = table[(1, 1)]
-        q_f = abs(float(layout.force_matrix[axis_f, j_pp])) * interval_s
-        q_t = abs(float(layout.torque_matrix[axis_t, j_pp])) * interval_s
+        q_f = abs(float(layout.matrices[0][axis_f, j_pp])) * interval_s
+        q_t = abs(float(layout.matrices[1][axis_t, j_pp])) * interval_s
         if q_f > 0.0 and q_t > 0.0:
             fdir[axis_f], tdir[axis_t] = _nearest_shared(jf[axis_f], ht[axis_t], q_f, q_t, torque_weight)
-    couple = abs(float(layout.torque_matrix[0, ROLL_PLUS[0]] + layout.torque_matrix[0, ROLL_PLUS[1]])) * interval_s
+    couple = abs(float(layout.matrices[1][0, ROLL_PLUS[0]] + layout.matrices[1][0, ROLL_PLUS[1]])) * interval_s
     if couple > 0.0 and abs(ht[0]) > 0.5 * couple:
         tdir[0] = int(np.sign(ht[0]))
     on = select_thrusters((fdir[0], fdir[1], fdir[2]), (tdir[0], tdir[1], tdir[2]))
@@ -152,8 +152,8 @@ def whole_interval_firing(force_impulse: np.ndarray, torque_impulse: np.ndarray,
 def rate_quanta(layout: ThrusterLayout, inertia_diag: np.ndarray, interval_s: float) -> np.ndarray:
     """The body-rate change (rad/s) of the smallest whole-interval torque per axis: the roll couple, one pitch or
     yaw thruster (what the attitude law of the ``table2`` allocation is sized with)."""
-    roll = abs(float(layout.torque_matrix[0, ROLL_PLUS[0]] + layout.torque_matrix[0, ROLL_PLUS[1]]))
-    pitch = abs(float(layout.torque_matrix[1, Z_PITCH[(1, 1)]]))
-    yaw = abs(float(layout.torque_matrix[2, Y_YAW[(1, 1)]]))
+    roll = abs(float(layout.matrices[1][0, ROLL_PLUS[0]] + layout.matrices[1][0, ROLL_PLUS[1]]))
+    pitch = abs(float(layout.matrices[1][1, Z_PITCH[(1, 1)]]))
+    yaw = abs(float(layout.matrices[1][2, Y_YAW[(1, 1)]]))
     return np.array([roll, pitch, yaw]) * interval_s / np.asarray(inertia_diag, dtype=float)
 

@@ -76,7 +76,7 @@ def sigma_margin(pos_cov: np.ndarray, range_m: float, config: GuidanceConfig) ->
 def misalignment_deg(a_c: np.ndarray, axis: np.ndarray) -> float:
     """Angle (deg) between the chase x axis and −(target docking axis), both in the primary frame."""
     chase_x = np.asarray(a_c, dtype=float).T @ X_AXIS
-    return float(np.degrees(np.arccos(np.clip(-chase_x @ axis / np.linalg.norm(axis), -1.0, 1.0))))
+    return float(np.degrees(np.arccos(np.clip(-chase_x @ axis / qt.norm(axis), -1.0, 1.0))))
 
 
 def misalignment_allowance(mu_deg: float, config: GuidanceConfig) -> float:
@@ -106,7 +106,7 @@ def set_goal(
     """
     chase_pos = np.asarray(chase_pos, dtype=float)
     inv_i = 1.0 / np.asarray(config.target_inertia_diag, dtype=float)
-    rng = float(np.linalg.norm(chase_pos))
+    rng = float(qt.norm(chase_pos))
     t_a = anticipation_time(rng, config) if anticipate else 0.0
     q_pred = predict_attitude_rk2(q_t, l_primary, inv_i, t_a)
     a_t = qt.dcm(q_pred)
@@ -116,7 +116,7 @@ def set_goal(
     mu = misalignment_deg(a_c, axis)
     allow = misalignment_allowance(mu, config) if misalign_margin else 0.0
     standoff = config.standoff_extra_m + sig + allow
-    position = tip + axis * (float(np.linalg.norm(h_dc)) + standoff)
+    position = tip + axis * (float(qt.norm(h_dc)) + standoff)
     w_body = target_body_rate(q_pred, l_primary, inv_i) if rate_body is None or t_a > 0.0 else rate_body
     w_primary = a_t.T @ np.asarray(w_body, dtype=float)
-    return Goal(position, np.cross(w_primary, position), axis, tip, t_a, standoff, sig, allow, mu)
+    return Goal(position, qt.cross(w_primary, position), axis, tip, t_a, standoff, sig, allow, mu)

@@ -86,7 +86,7 @@ def plan(
         errors = rpy_errors(k.chase_pos, a_c, a_t, h_dt)
     # the old system (phase 2) steers its attitude to centre the lights in the image (§V.A); so does the
     # whole-interval allocation far out (centres_aid)
-    centre = profile == "phase2" or centres_aid(float(np.linalg.norm(k.chase_pos)), config)
+    centre = profile == "phase2" or centres_aid(float(qt.norm(k.chase_pos)), config)
     aid = (geometry.lamps, geometry.camera_offset) if centre else None
     rates = rpy_error_rates(pos_state, k.q_c, k.w_c_body, k.q_t, k.w_t_body, h_dt, aid=aid)
 
@@ -101,16 +101,16 @@ def plan(
     goal_pos, goal_vel = mod.goal, (np.zeros(3) if mod.modified else goal.velocity)
 
     chase_tip = k.chase_pos + a_c.T @ h_dc
-    tip_distance = float(np.linalg.norm(chase_tip - goal.tip))
+    tip_distance = float(qt.norm(chase_tip - goal.tip))
     clearance = float(cylinder_distance(a_t @ k.chase_pos, geometry.target_half_length, geometry.target_radius))
     sigma = float(np.sqrt(max(float(np.trace(k.pos_cov)), 0.0)))
-    rng = float(np.linalg.norm(k.chase_pos))
+    rng = float(qt.norm(k.chase_pos))
     back = needs_backaway(sigma, clearance, config) or aid_loss_backaway(k.aid_lost_cycles, rng, config)
     away = k.chase_pos / rng if back and rng > 0.0 else None
     final = (not mod.modified) and goal.misalign_allowance_m == 0.0 and tip_distance < config.final_approach_m
     floor = None
     if config.allocation == "table2":  # above half the axial whole-interval quantum, so it always fires
-        floor = max(config.contact_speed_mps, 0.55 * float(layout.force_matrix[0, 0]) * c.CYCLE_DT / k.mass)
+        floor = max(config.contact_speed_mps, 0.55 * float(layout.matrices[0][0, 0]) * c.CYCLE_DT / k.mass)
     tc = translation_control(
         k.chase_pos, k.chase_vel, goal_pos, goal_vel, a_c, k.mass, tip_distance, config, profile, final, away,
         floor,
@@ -192,7 +192,7 @@ def unseen_dv(
     if last is None or not t_to > t_from:
         return np.zeros(3)
     on = np.clip(np.minimum(last.t + last.durations, t_to) - max(last.t, t_from), 0.0, None)
-    return np.asarray(a_c, dtype=float).T @ (layout.force_matrix @ on) / mass
+    return np.asarray(a_c, dtype=float).T @ (layout.matrices[0] @ on) / mass
 
 
 def unseen_rate(last: ThrusterCommand | None, layout: ThrusterLayout, t_from: float, t_to: float,
@@ -205,7 +205,7 @@ def unseen_rate(last: ThrusterCommand | None, layout: ThrusterLayout, t_from: fl
     start = np.maximum(last.t, t_from)
     end = np.minimum(last.t + np.asarray(last.durations, dtype=float), t_to)
     on = np.clip(end - start, 0.0, None)
-    dw = (layout.torque_matrix @ on) / np.asarray(inertia_diag, dtype=float)
+    dw = (layout.matrices[1] @ on) / np.asarray(inertia_diag, dtype=float)
     total = float(on.sum())
     lag = float(np.sum(on * (t_to - 0.5 * (start + end)))) / total if total > 0.0 else 0.0
     return dw, lag

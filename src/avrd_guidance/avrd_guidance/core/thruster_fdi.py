@@ -63,6 +63,7 @@ couple (see above), not isolated.
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -95,6 +96,7 @@ HOLDOFF = 20
 """Windows without regression and declarations after an uncommanded torque (the forgetting memory)."""
 E_EXCESS = 0.3
 """An effectiveness above 1 + this (and 7σ) is an uncommanded torque fitted to the thrusters, not a thruster."""
+_I3 = np.eye(3)
 
 
 def torque_thrusters(layout: ThrusterLayout) -> np.ndarray:
@@ -112,8 +114,13 @@ def on_times(commands: Sequence[ThrusterCommand], t1: float, t2: float) -> tuple
     moment = np.zeros(N_THRUSTERS)
     for cmd in commands:
         d = np.asarray(cmd.durations, dtype=float)
-        start = np.full(N_THRUSTERS, max(float(cmd.t), t1))
-        end = np.minimum(float(cmd.t) + d, t2)
+        t = float(cmd.t)
+        if math.isfinite(t) and t + float(d.max()) < t1:
+            # over before the window (finite, every end < t1): each overlap is max(negative, 0) = +0.0, which adds
+            # nothing to ``on`` or ``moment``; skipped (half the kept commands are)
+            continue
+        start = max(t, t1)  # the same for every thruster: a scalar, broadcast as the array of it was
+        end = np.minimum(t + d, t2)
         dt = np.clip(end - start, 0.0, None)
         on += dt
         moment += dt * 0.5 * (start + end)
@@ -138,6 +145,11 @@ class ThrusterFdi:
         self.layout = layout
         self._tau = np.asarray(layout.torque_matrix, dtype=float)
         self._idx = torque_thrusters(layout)
+        self._idx_list: list[int] = self._idx.tolist()
+        n = self._idx.size
+        self._prior_info = 1.0 / PRIOR_SIGMA ** 2 * np.eye(n)  # lam0 · I and lam0 · 1 of the posterior, built once
+        self._prior_rhs = 1.0 / PRIOR_SIGMA ** 2 * np.ones(n)
+        self._all_live = np.ones(n, dtype=bool)
         self._sr = float(np.radians(rate_noise_deg_s))
         self._sa = float(np.radians(attitude_noise_deg))
         self.reset()
@@ -169,7 +181,7 @@ class ThrusterFdi:
         w2 = np.asarray(imu.rate_body, dtype=float)
         q2 = np.asarray(imu.attitude, dtype=float)
         if w2.shape != (3,) or q2.shape != (4,) or not (np.all(np.isfinite(w2)) and np.all(np.isfinite(q2))) \
-                or np.linalg.norm(q2) == 0.0 or not np.isfinite(imu.t) or not np.isfinite(mass):
+                or qt.norm(q2) == 0.0 or not np.isfinite(imu.t) or not np.isfinite(mass):
             self._prev = None
             return
         inertia = rb.chase_inertia_diag(mass)
@@ -185,15 +197,20 @@ class ThrusterFdi:
         w1, w2 = np.asarray(s1.rate_body, dtype=float), np.asarray(s2.rate_body, dtype=float)
         a1, a2 = qt.dcm(q1), qt.dcm(q2)
         l1, l2 = a1.T @ (i1 * w1), a2.T @ (i2 * w2)
-        on, mid = on_times(self._commands, t1, t2)
+        on_a, mid_a = on_times(self._commands, t1, t2)
+        on, mid = on_a.tolist(), mid_a.tolist()
         cols = np.zeros((3, self._idx.size))
         w_mean = 0.5 * (w1 + w2)
-        for k, j in enumerate(self._idx):
+        rotations: dict[float, np.ndarray] = {}  # A(q_j) by lead time: thrusters fired together share theirs
+        for k, j in enumerate(self._idx_list):
             if on[j] > 0.0 and j not in self._failed:
-                a_j = qt.dcm(qt.integrate_body_rate(q1, w_mean, float(mid[j]) - t1))
+                lead = mid[j] - t1
+                a_j = rotations.get(lead)
+                if a_j is None:
+                    a_j = rotations[lead] = qt.dcm_of(*qt.integrate_body_rate_floats(q1, w_mean, lead))
                 cols[:, k] = a_j.T @ self._tau[:, j] * on[j]
         cov = (self._sr ** 2 * (a1.T @ np.diag(i1 ** 2) @ a1 + a2.T @ np.diag(i2 ** 2) @ a2)
-               + self._sa ** 2 * (float(l1 @ l1) + float(l2 @ l2)) * np.eye(3)
+               + self._sa ** 2 * (float(l1 @ l1) + float(l2 @ l2)) * _I3
                + THRUST_SIGMA ** 2 * cols @ cols.T)
         chol = np.linalg.cholesky(cov)
         mw = np.linalg.solve(chol, cols)
@@ -207,26 +224,26 @@ class ThrusterFdi:
             return
         self._info = FORGETTING * self._info + mw.T @ mw
         self._rhs = FORGETTING * self._rhs + mw.T @ yw
-        lam0 = 1.0 / PRIOR_SIGMA ** 2
-        post = self._info + lam0 * np.eye(self._idx.size)
+        post = self._info + self._prior_info
         p = np.linalg.inv(post)
-        self._mean = p @ (self._rhs + lam0 * np.ones(self._idx.size))
+        self._mean = p @ (self._rhs + self._prior_rhs)
         self._sig = np.sqrt(np.clip(np.diag(p), 0.0, None))
-        live = np.array([j not in self._failed for j in self._idx])
+        live = np.array([j not in self._failed for j in self._idx_list]) if self._failed else self._all_live
         strong = live & (self._sig < SIGMA_MAX) & (self._mean > 1.0 + E_EXCESS) \
             & (self._mean - 1.0 > K_SIGMA * self._sig)
-        if np.any(strong):  # more torque than any thruster can give: an uncommanded torque has been fitted
+        if strong.any():  # more torque than any thruster can give: an uncommanded torque has been fitted
             self.anomalies += 1
             self._restart()
             return
-        for k, j in enumerate(self._idx):
+        means, sigmas = self._mean.tolist(), self._sig.tolist()
+        for k, j in enumerate(self._idx_list):
             if j in self._failed:
                 continue
-            e, s = float(self._mean[k]), float(self._sig[k])
+            e, s = means[k], sigmas[k]
             suspect = s < SIGMA_MAX and e < E_FAIL and (1.0 - e) > K_SIGMA * s
             self._streak[j] = self._streak[j] + 1 if suspect else 0
             if self._streak[j] >= PERSIST:
-                self._failed.append(int(j))
+                self._failed.append(j)
                 self._drop(k)
 
     def _restart(self) -> None:
