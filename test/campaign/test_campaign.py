@@ -275,3 +275,33 @@ def test_uniform_phases_are_drawn_per_run_shared_by_the_profiles_and_recorded():
     faceon = plan(["phase3"], [1000.0], ["pitch"], 2, 7, phase="faceon")
     assert all(s.phase_deg is None for s in faceon)
     assert not any(o.startswith("target.initial_ypr_deg") for o in faceon[0].overrides())
+
+
+def test_an_ablation_variant_is_its_profile_with_one_addition_off_on_the_same_seeds():
+    """``modern-rf`` etc. (avrd_common.profile.VARIANTS): the same seed and start as the profile's own run (paired),
+    the variant's overrides in the scenario and in the replay command, which names the real profile."""
+    from avrd_bringup import scenario
+    from avrd_bringup.campaign.plan import plan
+    from avrd_common.profile import VARIANTS
+
+    specs = plan(["modern", *VARIANTS], [1000.0], ["pitch"], 2, 5, phase="uniform", sets=("run.time_limit_s=50",))
+    by = {(s.profile, s.index): s for s in specs}
+    for v, (base, sets) in VARIANTS.items():
+        for i in range(2):
+            s, b = by[(v, i)], by[(base, i)]
+            assert (s.seed, s.phase_deg) == (b.seed, b.phase_deg) and s.run_id != b.run_id
+            assert s.base_profile == base and set(sets) <= set(s.overrides())
+            assert s.overrides()[-1] == "run.time_limit_s=50"  # --set comes last: it wins
+            assert f"--profile {base} " in s.replay() and all(x in s.replay() for x in sets)
+    off = scenario.load("nominal", by[("modern-rf", 0)].overrides(), profile="modern")
+    on = scenario.load("nominal", by[("modern", 0)].overrides(), profile="modern")
+    assert on.sensors.rf.enabled and not off.sensors.rf.enabled and off.run.time_limit_s == 50.0
+
+
+@pytest.mark.parametrize("bad", ["guidance.speed_max_mps", "=3", "no_such.key=1"])
+def test_a_bad_set_is_refused_before_anything_runs(tmp_path, bad):
+    from avrd_bringup import campaign
+
+    with pytest.raises(ValueError, match="set|scenario"):
+        campaign.run_campaign(runs=1, out_dir=tmp_path / "c", workers=1, sets=[bad], **QUICK)
+    assert not (tmp_path / "c").exists()

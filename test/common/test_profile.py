@@ -70,3 +70,18 @@ def test_side_thrust_is_the_chases_and_flight_software_assumes_it(profile, side)
         assert vehicle.initial_mass_kg == c.EMPTY_MASS + s.chase.fuel_kg
         assert vehicle.layout().forces[1] == side
     assert PROFILE_DEFAULTS["phase2"]["chase"]["side_thrust_n"] == c.SIDE_THRUST_PHASE2
+
+
+def test_modern_guidance_settings_are_named_keys_a_set_switches_back():
+    from avrd_common.profile import MODERN_GUIDANCE, VARIANTS, split_variant
+
+    m = scenario.from_mapping({}, profile="modern").as_dict()["guidance"]
+    p3 = scenario.from_mapping({}, profile="phase3").as_dict()["guidance"]
+    for key, value in MODERN_GUIDANCE.items():
+        assert m[key] == value and p3[key] != value
+    base, sets = split_variant("modern-guidance")
+    back = scenario.load("nominal", list(sets), profile=base).as_dict()["guidance"]
+    assert all(back[k] == p3[k] for k in MODERN_GUIDANCE)
+    assert set(VARIANTS) == {"modern-aids", "modern-rf", "modern-accel", "modern-guidance", "modern-choice"}
+    with pytest.raises(ValueError, match="unknown profile"):
+        split_variant("modern-nothing")

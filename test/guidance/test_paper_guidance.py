@@ -249,3 +249,17 @@ def test_phase3_with_whole_interval_firing_docks_from_300_m_on_perfect_estimates
     assert res.contact_speed < 0.25
     assert all(s.fuel_translation_kg >= 0.0 and s.fuel_attitude_kg >= 0.0 for s in pe.statuses)
     assert sum(s.fuel_attitude_kg for s in pe.statuses) > 0.0
+
+
+@pytest.mark.parametrize("start, close_to, expected", [(-290.0, 60.0, 60.0), (-40.0, 60.0, 40.0),
+                                                         (-290.0, 0.0, 290.0), (-290.0, 10.0, 25.0)])
+def test_acquisition_closes_to_its_range_only_when_asked(start, close_to, expected):
+    """``acquire_close_to_m`` (modern): while the attitude is unknown the goal is on the line of sight at that range,
+    never nearer than ``acquire_standoff_m`` (25 m) nor farther than now; 0 holds where the chase is."""
+    p, a, m = _inputs(pos=(start, 0.0, 0.0))
+    a.valid, a.reason = False, "not converged"
+    cmd, status = _step(_guidance(config=GuidanceConfig(allocation="modern", acquire_close_to_m=close_to)), p, a, m)
+    assert status.mode == "acquire"
+    assert np.linalg.norm(status.goal) == pytest.approx(expected)
+    if expected < -start:  # closing: the +x thruster pushes toward the target
+        assert cmd.durations[0] > 0.0

@@ -131,3 +131,22 @@ def test_table_iv1_ratios(tmp_path):
     r286 = _table_row(md, "286")
     assert r286[2] == "117.000" and r286[3] == f"{100 / 117:.2f}" and r286[4] == "—" and r286[6] == "—"
     assert f"Table IV-1 at 10 m: ours / paper = x {0.2 / 0.141:.2f}" in md
+
+
+def test_the_ablation_section_pairs_each_variant_with_its_profile():
+    from avrd_bringup.report.sections import _section_ablation
+
+    def row(profile, rate, outcome, t, fuel=9.0):
+        return {"profile": profile, "rate_deg_h": rate, "status": "ok", "outcome": outcome, "sim_time_s": t,
+                "fuel_used_kg": fuel}
+
+    rows = [row("modern", 1000.0, "docked", 160.0), row("modern", 1000.0, "docked", 170.0),
+            row("modern-rf", 1000.0, "docked", 200.0), row("modern-rf", 1000.0, "docked", 300.0),  # late: not ≤ 280
+            row("modern-aids", 1000.0, "crashed", 100.0), row("modern-aids", 1000.0, "docked", 150.0)]
+    text = "\n".join(_section_ablation(rows))
+    assert "## Ablation" in text
+    lines = {ln.split(" | ")[0].strip("| "): ln for ln in text.splitlines() if ln.startswith("| modern")}
+    assert "| 2/2 |" in lines["modern (Phase 3 improved)"] and "| 165.0 |" in lines["modern (Phase 3 improved)"]
+    assert "| 1/2 | -50 pp | 200.0 |" in lines["modern-rf"] and "sensors.rf.enabled=false" in lines["modern-rf"]
+    assert lines["modern-aids"].rstrip(" |").endswith("1")  # one crash
+    assert _section_ablation([row("modern", 1000.0, "docked", 160.0)]) == []  # no variant: no section

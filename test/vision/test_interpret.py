@@ -250,3 +250,20 @@ def test_the_old_systems_closed_form_interpretation_is_weak_perspective(geometry
         assert cf.valid and full.valid and cf.passes == 0
         assert np.linalg.norm(cf.chase_position - x) < tol_m * range_m / 10.0
         assert np.linalg.norm(full.chase_position - x) < 1e-6 * range_m
+
+
+def test_with_no_prior_the_frontal_rule_takes_a_pose_and_refusing_waits_for_one(geometry):
+    """``vision.frontal_choice``: with no prior at all, ``take`` (the report's rule) returns the most frontal of the
+    distinct solutions; ``refuse`` returns the measurement invalid instead; a position-only prior (what the RF aid
+    holds) then chooses, and chooses the truth, since the rival puts the chase about a metre elsewhere."""
+    from avrd_vision.core.interpretation.result import PosePrior
+
+    uv, q_c, x, q_t, _prior, f = _case(AMBIGUOUS)
+    taken = interpret(uv, q_c, geometry, f, PIXEL_M)
+    assert taken.valid and taken.candidates >= 2
+    refused = interpret(uv, q_c, geometry, f, PIXEL_M, refuse_frontal=True)
+    assert not refused.valid and refused.reason == f"ambiguous pose: {refused.candidates} solutions and no prior to " \
+                                                  "choose"
+    held = interpret(uv, q_c, geometry, f, PIXEL_M, prior=PosePrior(position=x + 0.05, position_cov=0.01 * np.eye(3)),
+                     refuse_frontal=True)
+    assert held.valid and angle_between_deg(held.target_attitude, q_t) < 1.0

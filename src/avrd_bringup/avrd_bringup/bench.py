@@ -24,10 +24,12 @@ from typing import Any
 
 HEADLINE = ("rtf_pure", "rtf_single_full", "rtf_multi_full", "rtf_single_loop", "rtf_multi_loop",
             "graph_over_pure_single", "graph_over_pure_multi", "startup_single_s", "startup_multi_s",
-            "campaign_runs_per_min", "vision_pure_ms_per_cycle", "campaign_nominal_runs_per_min")
+            "campaign_runs_per_min", "vision_pure_ms_per_cycle", "campaign_nominal_runs_per_min",
+            "campaign_nominal_graph_runs_per_min")
 """The flat fields of ``./avrd bench --json`` (RTF = sim s per wall s; graph ÷ pure by loop time).
 ``campaign_runs_per_min``: the ``short_oracle`` graph campaign; ``campaign_nominal_runs_per_min``: the nominal one
-(the campaign's default scenario and engine)."""
+(the campaign's default scenario and engine, ``pure``); ``campaign_nominal_graph_runs_per_min``: the same with
+``--engine graph``."""
 
 TARGETS: dict[str, tuple[str, str, float]] = {
     # name: (headline figure, ">=" or "<=", bound)
@@ -73,10 +75,11 @@ def measure(scenario, repeats: int = 3) -> dict[str, Any]:
                 out[mode]["busy_per_cycle_ms_by_node"] = r.busy_per_cycle_ms_by_stage
     out["node_imports"] = node_import_times()
     from .campaign import throughput
+    from .campaign.plan import DEFAULT_ENGINE
 
     out["campaign"] = throughput(runs=4, workers=2)
-    out["campaign_nominal"] = throughput(runs=4, workers=2, scenario="nominal")
-    out["campaign_nominal_pure"] = throughput(runs=4, workers=2, scenario="nominal", engine="pure")
+    out["campaign_nominal"] = throughput(runs=4, workers=2, scenario="nominal", engine=DEFAULT_ENGINE)
+    out["campaign_nominal_graph"] = throughput(runs=4, workers=2, scenario="nominal", engine="graph")
     head = headline(out)
     targets, bounds = judge(head, out)
     return {**head, "targets": targets, "bounded_by": bounds, **out}
@@ -200,10 +203,10 @@ def _bound_text(name: str, h: dict[str, Any], m: dict[str, Any]) -> str:
         workers = int(c.get("workers") or 2)
         mean = c.get("mean_run_wall_s")
         ceiling = 60.0 * workers / mean if isinstance(mean, (int, float)) and mean > 0 else float("nan")
-        p = m.get("campaign_nominal_pure") or {}
+        p = m.get("campaign_nominal_graph") or {}
         return (f"a nominal {c.get('engine', 'graph')} run takes {_f(mean)} s of wall time in a worker ({workers} "
                 f"workers on 2 cores): at most {_f(ceiling, '.1f')} runs/min with no campaign overhead at all; "
-                f"with the pure engine {_f(p.get('runs_per_minute'), '.1f')} runs/min "
+                f"with the graph engine {_f(p.get('runs_per_minute'), '.1f')} runs/min "
                 f"({_f(p.get('mean_run_wall_s'))} s a run): the cores' own time per run bounds it")
     return "not measured"
 
@@ -229,6 +232,7 @@ def headline(m: dict[str, Any]) -> dict[str, Any]:
         "campaign_runs_per_min": num((m.get("campaign") or {}).get("runs_per_minute")),
         "vision_pure_ms_per_cycle": num((m["pure"].get("per_cycle_ms") or {}).get("vision")),
         "campaign_nominal_runs_per_min": num((m.get("campaign_nominal") or {}).get("runs_per_minute")),
+        "campaign_nominal_graph_runs_per_min": num((m.get("campaign_nominal_graph") or {}).get("runs_per_minute")),
     }
 
 
@@ -262,7 +266,7 @@ def print_table(m: dict[str, Any]) -> None:
     if parts:
         print("pure vision stage per cycle (ms): " + ", ".join(f"{k} {_f(v)}" for k, v in parts.items()))
     for key, label in (("campaign", "short_oracle runs"), ("campaign_nominal", "nominal runs"),
-                       ("campaign_nominal_pure", "nominal runs")):
+                       ("campaign_nominal_graph", "nominal runs")):
         c = m.get(key)
         if c:
             print(f"campaign throughput ({c.get('engine')} engine, {label}, 2 workers): "

@@ -11,6 +11,10 @@ back one by one (the side-by-side tables say what each buys):
   view to contact);
 * ``vision.reported_noise: geometric`` — each measurement's R from its own geometry, σ² (HᵀH)⁻¹ with the fitted
   centroid σ (avrd_vision.core.interpretation.covariance), instead of range-only curves;
+* ``vision.frontal_choice: refuse`` — with no prior at all, two mirror poses of an obliquely seen aid are refused
+  instead of taking the more frontal one (a coin flip): the next cycle's prior, the position the RF aid holds,
+  tells them apart by where each puts the target (avrd_vision.core.interpretation.choice; a start on the wrong
+  mirror crashed one of 80 uniform-phase runs);
 * ``vision.motion_model: predicted`` — the lamps referred to the 4th-flash epoch with the estimated motion
   (avrd_vision.core.motion), which removes the range-closing bias of DOCK's centre-lamp compensation;
 * ``guidance.allocation: modern`` — proportional pulses of 10 ms to one interval instead of SELECT/TABLE2's
@@ -27,12 +31,25 @@ back one by one (the side-by-side tables say what each buys):
 * ``target.aid_set: ldef`` — the report's §III.B multiple docking aids (issue 13 §1; avrd_common.aids): seven aids,
   the flight software commanding the one most squarely facing the camera each cycle (``single``: the docking-face
   aid alone).
+* the approach the better knowledge affords (:data:`MODERN_GUIDANCE`; ``guidance.*``, each switchable): a faster
+  transit (``speed_max_mps`` 3 instead of 2, ``speed_cap_time_s`` 15 instead of 25: the phase 3 values were set for
+  an estimate that doubts itself near a turning aid); no misalignment allowance below 6° instead of 3°
+  (``misalign_start_deg``: with the widened deadband the chase rides a few decimetres off the docking axis, which
+  reads as 4–6° of misalignment, and a 3° start kept it hovering a metre short of contact for minutes at
+  2000 deg/h); and acquisition that closes to 60 m along the line of sight instead of holding where it is
+  (``acquire_close_to_m``: at 290 m an aid seen obliquely gives two poses no prior separates; one uniform start
+  held there for 124 s).
 """
 from __future__ import annotations
 
 from typing import Any, Literal
 
 from . import constants as c
+
+MODERN_GUIDANCE: dict[str, float] = {"speed_max_mps": 3.0, "speed_cap_time_s": 15.0, "misalign_start_deg": 6.0,
+                                     "acquire_close_to_m": 60.0}
+"""The ``modern`` profile's guidance settings beyond the allocation (module docstring); each is a ``guidance.*``
+key, so ``--set guidance.KEY=VALUE`` switches it back (the phase 3 values: 2.0, 25.0, 3.0 and 0)."""
 
 PROFILE_DEFAULTS: dict[str, dict[str, Any]] = {
     # new system: broadcast camera, 2.25:1 thrusters, attitude filter, anticipating guidance (§I, §III)
@@ -50,17 +67,40 @@ PROFILE_DEFAULTS: dict[str, dict[str, Any]] = {
     # phase 3 with this project's improvements (module docstring)
     "modern": {
         "vision": {"camera": "broadcast", "sensor_model": "modern", "reported_noise": "geometric",
-                   "motion_model": "predicted", "focal_long_m": 0.050, "focal_short_m": 0.0052},
+                   "motion_model": "predicted", "focal_long_m": 0.050, "focal_short_m": 0.0052,
+                   "frontal_choice": "refuse"},
         "estimation": {
             "attitude": {"q_diag": (1e-12, 1e-12, 1e-12, 1e-12, 1e-6, 1e-6, 1e-6)},
             "position": {"q_position_m2": 1e-8, "q_velocity_m2s2": 1e-9},
         },
-        "guidance": {"allocation": "modern"},
+        "guidance": {"allocation": "modern", **MODERN_GUIDANCE},
         "sensors": {"rf": {"enabled": True}, "accelerometer": {"enabled": True}},
         "target": {"aid_set": "ldef"},
     },
 }
 PROFILES: tuple[str, ...] = tuple(PROFILE_DEFAULTS)
+
+VARIANTS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "modern-aids": ("modern", ("target.aid_set=single",)),
+    "modern-rf": ("modern", ("sensors.rf.enabled=false",)),
+    "modern-accel": ("modern", ("sensors.accelerometer.enabled=false",)),
+    "modern-guidance": ("modern", ("guidance.speed_max_mps=2", "guidance.speed_cap_time_s=25",
+                                   "guidance.misalign_start_deg=3", "guidance.acquire_close_to_m=0")),
+    "modern-choice": ("modern", ("vision.frontal_choice=take",)),
+}
+"""The ablation of ``modern`` (issue 13 §4: "modern minus each addition"): name → (profile, ``--set`` overrides that
+switch one addition back to Phase 3's). A campaign takes these names as profiles (``./avrd campaign --profiles
+modern,modern-aids,...``); a run of one is the profile with those overrides, paired with the profile's own runs
+(the same seeds and starts), so the difference is what the addition buys."""
+
+
+def split_variant(name: str) -> tuple[str, tuple[str, ...]]:
+    """(profile, overrides) of a profile or :data:`VARIANTS` name; ValueError for anything else."""
+    if name in PROFILE_DEFAULTS:
+        return name, ()
+    if name in VARIANTS:
+        return VARIANTS[name]
+    raise ValueError(f"unknown profile {name!r} (known: {', '.join((*PROFILES, *VARIANTS))})")
 GuidanceSystem = Literal["phase3", "phase2"]
 GUIDANCE_SYSTEM: dict[str, GuidanceSystem] = {"phase3": "phase3", "phase2": "phase2", "modern": "phase3"}
 """Which of the report's guidance laws a profile flies (its deadbands, anticipation, attitude source)."""

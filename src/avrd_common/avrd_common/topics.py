@@ -37,6 +37,7 @@ TF_CHASE = "/avrd/tf/chase"
 TF_CAMERA = "/avrd/tf/camera"
 MARKERS = "/avrd/markers"
 PATH_MARKER = "/avrd/markers/path"
+AID_MARKER = "/avrd/markers/aid"
 
 SIM, VISION, POSITION, ATTITUDE, GUIDANCE, RECORDER = (
     "sim_node",
@@ -110,8 +111,11 @@ GRAPH: tuple[Topic, ...] = (
         "visualization_msgs/msg/MarkerArray",
         SIM,
         (RECORDER,),
-        "once at start (transient local): target body, lamps, fixtures, chase body, 60 m cube",
+        "once at start (transient local): target body, lamps, fixtures, chase body, 60 m cube, every docking aid's "
+        "lamps (dimmed)",
     ),
+    Topic(AID_MARKER, "visualization_msgs/msg/Marker", SIM, (RECORDER,),
+          "each cycle, as it closes: the lamps of the aid measured (green: valid measurement, red: not)"),
     Topic(PATH_MARKER, "visualization_msgs/msg/Marker", SIM, (RECORDER,),
           "every 5 cycles: the path's newest segment (a fresh id); at the end: the whole path"),
 )

@@ -71,6 +71,10 @@ class GuidanceConfig:
     acquire_standoff_m: float = _f(
         25.0, "while the target's attitude is unknown (estimate not valid) hold at least this far, pointing at it, m",
         0.0, 1000.0)
+    acquire_close_to_m: float = _f(
+        0.0, "while the target's attitude is unknown, close to this range (never nearer than acquire_standoff_m) "
+             "instead of holding where the chase is: a far aid seen obliquely gives two poses the prior cannot tell "
+             "apart (0: hold, the default)", 0.0, 1000.0)
     table2_att_cycles: float = _f(
         2.0, "table2: the attitude law's time constant in decision intervals (its rate cap is one thruster's "
              "whole-interval rate change)", 0.5, 20.0)

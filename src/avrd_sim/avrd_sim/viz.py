@@ -99,3 +99,31 @@ def path_marker(t: float, points: list[np.ndarray], marker_id: int = 0) -> Marke
     m.header.stamp = stamp(t)
     m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in points]
     return m
+
+
+AID_COLOR = (1.0, 1.0, 0.2, 0.35)
+"""Every docking aid's lamps, dimmed (issue 13: several aids); the one in use is drawn over it bright."""
+AID_IN_USE_COLOR = (0.1, 1.0, 0.3, 1.0)
+
+
+def aid_markers(aid_lamps: list[np.ndarray], t: float = 0.0) -> MarkerArray:
+    """Every aid's three lamps (target frame; namespace ``aids``, id = aid id): the scene shows each aid where it is
+    mounted, not only the docking face's (:func:`scene_markers` draws those in ``target``/2)."""
+    ms = []
+    for i, lamps in enumerate(aid_lamps):
+        m = _marker("aids", i, "target", Marker.SPHERE_LIST, AID_COLOR, (0.25, 0.25, 0.25))
+        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in np.asarray(lamps, dtype=float)]
+        m.header.stamp = stamp(t)
+        ms.append(m)
+    return MarkerArray(markers=ms)
+
+
+def aid_in_use_marker(aid_lamps: list[np.ndarray], aid: int, valid: bool, t: float) -> Marker:
+    """The aid the flight software commanded this cycle (``NavMeasurement.aid``), bright over its dimmed copy
+    (namespace ``aid_in_use``, one id, replaced each cycle): green when its measurement was valid, red when not."""
+    color = AID_IN_USE_COLOR if valid else (1.0, 0.2, 0.2, 1.0)
+    m = _marker("aid_in_use", 0, "target", Marker.SPHERE_LIST, color, (0.4, 0.4, 0.4))
+    if 0 <= aid < len(aid_lamps):
+        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in np.asarray(aid_lamps[aid], dtype=float)]
+    m.header.stamp = stamp(t)
+    return m

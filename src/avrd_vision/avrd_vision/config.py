@@ -143,6 +143,12 @@ class VisionConfig:
                   "doc": "a pose solution is taken only if every distinct other one is this much farther from the "
                          "prior attitude (else: invalid, ambiguous), deg"},
     )
+    frontal_choice: Literal["take", "refuse"] = field(
+        default="take",
+        metadata={"doc": "with no prior at all and two distinct pose solutions: take the most frontal one (the "
+                         "report's rule) or refuse the measurement (invalid, ambiguous) until a prior can choose "
+                         "(modern: the RF-held position tells mirror poses apart by where each puts the target)"},
+    )
     use_prior: bool = field(
         default=True,
         metadata={"doc": "break the far-range mirror ambiguity with the last valid attitude (else: most frontal aid)"},

@@ -12,13 +12,16 @@ import sys
 
 from ..stop_signals import stop_signals_interrupt
 from .driver import run_campaign
-from .plan import ENGINES, PHASES, CampaignInputError
+from .plan import DEFAULT_ENGINE, ENGINES, PHASES, CampaignInputError
 from .summary import print_summary
 
 
 def add_arguments(p) -> None:
     """The ``./avrd campaign`` options (for cli.build_parser: ``campaign.add_arguments(p)``)."""
-    p.add_argument("--profiles", default="phase2,phase3", help="comma-separated: phase3,phase2,modern")
+    p.add_argument("--profiles", default="phase2,phase3",
+                   help="comma-separated: phase3,phase2,modern, or an ablation variant of modern (modern-aids, "
+                        "modern-rf, modern-accel, modern-guidance, modern-choice: modern with that addition switched "
+                        "off)")
     p.add_argument("--rates", default="500,1000,2000,3000,4000", help="comma-separated tumble rates, deg/h")
     p.add_argument("--axes", default="pitch,yaw", help="comma-separated tumble axes: yaw,pitch,roll")
     p.add_argument("--runs", type=int, default=10, help="runs per cell (profile × axis × rate)")
@@ -27,12 +30,16 @@ def add_arguments(p) -> None:
     p.add_argument("--out", default=None, help="campaign directory (default campaigns/<time>); rerun to resume")
     p.add_argument("--seed", type=int, default=0, help="campaign seed (each run's seed is derived from it)")
     p.add_argument("--time-limit", dest="time_limit", type=float, default=400.0, help="sim time limit per run, s")
-    p.add_argument("--engine", choices=ENGINES, default="graph", help="graph: ROS graph per run; pure: no ROS")
+    p.add_argument("--engine", choices=ENGINES, default=DEFAULT_ENGINE,
+                   help="pure (default): the cores without ROS, bit-identical to the graph; graph: the ROS graph per "
+                        "run")
     p.add_argument("--keep-bags", dest="keep_bags", action="store_true", help="keep each run's bag in DIR/bags")
     p.add_argument("--run-timeout", dest="run_timeout", type=float, default=300.0, help="wall s per run")
     p.add_argument("--faults", action="append", default=[], metavar="KEY=VALUE",
                    help="inject a fault in every run (a key of the scenario's faults section, e.g. "
                         "frame_drop_probability=0.3; repeatable)")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="a scenario override of every run (as ./avrd run --set; repeatable)")
     p.add_argument("--phase", choices=PHASES, default="uniform",
                    help="the target's initial tumble phase: uniform (drawn per run, recorded per row) or faceon "
                         "(docking face toward the chase)")
@@ -74,10 +81,11 @@ def _run(args, out: pathlib.Path) -> dict:
     return run_campaign(
         args.profiles, args.rates, args.axes, args.runs, out, workers=args.workers,
         scheduler=getattr(args, "scheduler", None), campaign_seed=getattr(args, "seed", 0) or 0,
-        time_limit_s=getattr(args, "time_limit", 400.0), engine=getattr(args, "engine", "graph"),
+        time_limit_s=getattr(args, "time_limit", 400.0), engine=getattr(args, "engine", DEFAULT_ENGINE),
         keep_bags=bool(getattr(args, "keep_bags", False)),
         run_timeout_s=getattr(args, "run_timeout", None) or 300.0,
         progress=not getattr(args, "no_progress", False), faults=getattr(args, "faults", None) or (),
+        sets=getattr(args, "sets", None) or (),
         phase=getattr(args, "phase", "uniform"))
 
 

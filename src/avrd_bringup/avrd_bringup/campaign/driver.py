@@ -49,6 +49,7 @@ from .plan import (
     parse_faults,
     parse_names,
     parse_rates,
+    parse_sets,
     plan,
 )
 from .store import CAMPAIGN, RESULTS, _check_same_campaign, _json_line, _write_json, read_results, repair_results
@@ -104,7 +105,7 @@ def _machine() -> dict[str, Any]:
 
 
 def _command(profiles, rates, axes, runs, workers, scheduler, out_dir, seed, time_limit_s, engine, keep_bags,
-             scenario, faults=(), phase="uniform") -> str:
+             scenario, faults=(), phase="uniform", sets=()) -> str:
     parts = ["./avrd", "campaign", "--profiles", ",".join(profiles), "--rates", ",".join(map(num_text, rates)),
              "--axes", ",".join(axes), "--runs", str(runs), "--workers", str(workers)]
     if scheduler:
@@ -118,6 +119,8 @@ def _command(profiles, rates, axes, runs, workers, scheduler, out_dir, seed, tim
         parts += ["--faults", item.removeprefix("faults.")]
     if phase != "uniform":
         parts += ["--phase", phase]
+    for item in sets:
+        parts += ["--set", item]
     return shlex.join(parts)
 
 
@@ -176,6 +179,7 @@ def run_campaign(
     scenario: str = "nominal",
     faults: Sequence[str] = (),
     phase: str = "uniform",
+    sets: Sequence[str] = (),
 ) -> dict[str, Any]:
     """Run every (profile, axis, rate, index) not yet in ``out_dir/results.jsonl``; return the summary.
 
@@ -191,6 +195,7 @@ def run_campaign(
         raise CampaignInputError(f"engine: must be one of {', '.join(ENGINES)}, got {engine!r}")
     time_limit_s = _positive_float(time_limit_s, "time_limit_s")
     faults = parse_faults(faults)
+    sets = parse_sets(sets)
     if phase not in PHASES:
         raise CampaignInputError(f"phase: must be one of {', '.join(PHASES)}, got {phase!r}")
     run_timeout_s = _positive_float(run_timeout_s, "run_timeout_s")
@@ -203,10 +208,10 @@ def run_campaign(
         raise CampaignInputError(f"out_dir: {out} exists and is not a directory")
     specs = plan(profiles, rates, axes, runs, int(campaign_seed), scenario=scenario, time_limit_s=time_limit_s,
                  engine=engine, out_dir=str(out), keep_bags=keep_bags, run_timeout_s=run_timeout_s,
-                 fail_run_ids=fail_run_ids, faults=faults, phase=phase)
+                 fail_run_ids=fail_run_ids, faults=faults, phase=phase, sets=sets)
     _check_scenarios(specs)
     identity = {"campaign_seed": int(campaign_seed), "time_limit_s": time_limit_s, "engine": engine,
-                "scenario": scenario, "faults": faults, "phase": phase}
+                "scenario": scenario, "faults": faults, "phase": phase, "sets": sets}
     if (out / CAMPAIGN).is_file():
         _check_same_campaign(out / CAMPAIGN, identity)
     client = _connect(scheduler) if scheduler else None  # unreachable: ValueError before anything is written
@@ -222,8 +227,9 @@ def run_campaign(
             "workers": workers, "scheduler": scheduler, "started": started, "finished": None, "wall_time_s": None,
             "machine": _machine(), "time_limit_s": time_limit_s,
             "command": _command(profiles, rates, axes, runs, workers, scheduler, out, campaign_seed, time_limit_s,
-                                engine, keep_bags, scenario, faults, phase),
-            "engine": engine, "scenario": scenario, "faults": faults, "phase": phase, "run_timeout_s": run_timeout_s,
+                                engine, keep_bags, scenario, faults, phase, sets),
+            "engine": engine, "scenario": scenario, "faults": faults, "phase": phase, "sets": sets,
+            "run_timeout_s": run_timeout_s,
             "keep_bags": keep_bags, "resumed": bool(previous), "skipped_runs": len(done_rows), "total_runs": len(specs)}
     _write_json(out / CAMPAIGN, meta)
 

@@ -13,6 +13,11 @@ Choices where nothing else decides:
   on initial conditions").
 * Faults (``--faults KEY=VALUE``): extra ``faults.KEY=VALUE`` overrides of every run, after the grid's own, so
   they are in the row's ``replay`` command too; the row records them (``faults``).
+* Settings (``--set KEY=VALUE``): any other scenario override of every run, after the faults (in ``replay``; the
+  row records them as ``sets``).
+* Ablation variants (``avrd_common.profile.VARIANTS``, e.g. ``modern-rf``) are profiles of the grid: a run of one
+  is its profile with the variant's overrides, and its seed is the profile's (``derive_seed`` of the base profile),
+  so variant and profile fly the same starts with the same noise: a paired comparison.
 * Bad input raises :class:`CampaignInputError` (a ValueError whose message starts with the option) from the
   checks below, which the driver calls before anything runs or is written.
 """
@@ -26,12 +31,16 @@ from typing import Any
 
 import numpy as np
 
-from avrd_common.profile import PROFILE_DEFAULTS
+from avrd_common.profile import PROFILE_DEFAULTS, VARIANTS, split_variant
 from avrd_common.seeds import derive_seed
 
-PROFILES: tuple[str, ...] = tuple(PROFILE_DEFAULTS)
+PROFILES: tuple[str, ...] = (*PROFILE_DEFAULTS, *VARIANTS)
 AXES: tuple[str, ...] = ("yaw", "pitch", "roll")
 ENGINES: tuple[str, ...] = ("graph", "pure")
+DEFAULT_ENGINE = "pure"
+"""``./avrd campaign``'s engine unless ``--engine`` says otherwise: the pure cores, which give the graph's
+trajectories bit for bit (golden runs, test/test_pipeline_equivalence) at about twice its speed; ``graph`` runs the
+ROS graph per run (the wire, the nodes, the bag) for a campaign that must exercise them."""
 
 
 class CampaignInputError(ValueError):
@@ -67,20 +76,26 @@ class RunSpec:
     fail: bool = False
     faults: tuple[str, ...] = ()  # ``faults.KEY=VALUE`` overrides of every run (``--faults``)
     phase_deg: float | None = None  # the target's initial tumble phase (None: face-on, the scenario's own start)
+    sets: tuple[str, ...] = ()  # ``KEY=VALUE`` overrides of every run (``--set``)
+
+    @property
+    def base_profile(self) -> str:
+        """The scenario profile of the run (a variant's base profile; the profile itself otherwise)."""
+        return split_variant(self.profile)[0]
 
     def overrides(self) -> list[str]:
         out = [f"target.tumble_axis={self.axis}", f"target.tumble_rate_deg_h={num_text(self.rate_deg_h)}",
                f"run.time_limit_s={num_text(self.time_limit_s)}"]
         if self.phase_deg is not None:
             out.append(f"target.initial_ypr_deg={phase_ypr_text(self.axis, self.phase_deg)}")
-        return out + list(self.faults)
+        return out + list(split_variant(self.profile)[1]) + list(self.faults) + list(self.sets)
 
     def replay(self) -> str:
         """The ``./avrd run`` command that repeats this run (graph, single mode)."""
         parts = ["./avrd", "run"]
         if self.scenario != "nominal":
             parts += ["--scenario", self.scenario]
-        parts += ["--profile", self.profile]
+        parts += ["--profile", self.base_profile]
         for item in self.overrides():
             parts += ["--set", item]
         parts += ["--seed", str(self.seed)]
@@ -110,7 +125,7 @@ def phase_ypr_text(axis: str, phase_deg: float) -> str:
 def plan(profiles: Sequence[str], rates: Sequence[float], axes: Sequence[str], runs: int, campaign_seed: int,
          *, scenario: str = "nominal", time_limit_s: float = 400.0, engine: str = "pure", out_dir: str = ".",
          keep_bags: bool = False, run_timeout_s: float = 300.0, fail_run_ids: Iterable[str] = (),
-         faults: Sequence[str] = (), phase: str = "faceon") -> list[RunSpec]:
+         faults: Sequence[str] = (), phase: str = "faceon", sets: Sequence[str] = ()) -> list[RunSpec]:
     """Every (profile, axis, rate, index) of the grid, in that nesting order (inputs already validated).
 
     ``phase``: ``uniform`` draws each run's initial tumble phase (:func:`phase_deg_of`, recorded per row),
@@ -124,10 +139,12 @@ def plan(profiles: Sequence[str], rates: Sequence[float], axes: Sequence[str], r
                     rid = run_id(profile, axis, rate, index)
                     specs.append(RunSpec(
                         run_id=rid, profile=profile, axis=axis, rate_deg_h=float(rate), index=index,
-                        seed=derive_seed(campaign_seed, profile, axis, float(rate), index), scenario=scenario,
+                        seed=derive_seed(campaign_seed, split_variant(profile)[0], axis, float(rate), index),
+                        scenario=scenario,
                         time_limit_s=float(time_limit_s), engine=engine, out_dir=str(out_dir), keep_bags=keep_bags,
                         run_timeout_s=float(run_timeout_s), fail=rid in fail, faults=tuple(faults),
-                        phase_deg=phase_deg_of(campaign_seed, axis, rate, index) if phase == "uniform" else None))
+                        phase_deg=phase_deg_of(campaign_seed, axis, rate, index) if phase == "uniform" else None,
+                        sets=tuple(sets)))
     return specs
 
 
@@ -171,6 +188,16 @@ def parse_faults(items: Sequence[str] | str) -> list[str]:
         raise CampaignInputError(f"faults: {exc}") from None
 
 
+def parse_sets(items: Sequence[str] | str) -> list[str]:
+    """``--set KEY=VALUE`` items, each with a key and an ``=`` (the values are checked with the scenarios)."""
+    items = [items] if isinstance(items, str) else list(items)
+    for item in items:
+        key, eq, _value = str(item).partition("=")
+        if not eq or not key.strip():
+            raise CampaignInputError(f"set: {item!r} is not KEY=VALUE (e.g. guidance.speed_max_mps=2)")
+    return [str(i) for i in items]
+
+
 def _positive_int(value: Any, option: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise CampaignInputError(f"{option}: must be an integer >= 1, got {value!r}")
@@ -200,6 +227,6 @@ def _check_scenarios(specs: Sequence[RunSpec]) -> None:
             continue
         seen.add(key)
         try:
-            scn.load(s.scenario, s.overrides(), seed=s.seed, profile=s.profile)
+            scn.load(s.scenario, s.overrides(), seed=s.seed, profile=s.base_profile)
         except ConfigError as exc:
             raise CampaignInputError(f"scenario: {exc}") from None

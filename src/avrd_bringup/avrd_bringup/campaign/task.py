@@ -174,11 +174,12 @@ def execute(spec: RunSpec) -> dict[str, Any]:
         "lateral_miss_m": None, "wall_time_s": None, "trajectory": None, "worker_pid": os.getpid(),
         "worker_rss_mb": None, "replay": spec.replay(), "engine": spec.engine, "scenario": spec.scenario,
         "detail": "", "faults": [f.removeprefix("faults.") for f in spec.faults], "phase_deg": spec.phase_deg,
+        "sets": list(spec.sets),
     }
     try:
         from .. import scenario as scn
 
-        sc = scn.load(spec.scenario, spec.overrides(), seed=spec.seed, profile=spec.profile)
+        sc = scn.load(spec.scenario, spec.overrides(), seed=spec.seed, profile=spec.base_profile)
         if spec.fail:
             raise RuntimeError(f"forced failure of {spec.run_id} (fail_run_ids)")
         meta = {"outcome": None, "profile": spec.profile, "axis": spec.axis, "rate_deg_h": spec.rate_deg_h,
@@ -226,4 +227,5 @@ def _failed_row(spec: RunSpec, exc: BaseException) -> dict[str, Any]:
             "sim_time_s": None, "fuel_used_kg": None, "misalignment_deg": None, "closing_speed_mps": None,
             "lateral_miss_m": None, "wall_time_s": 0.0, "trajectory": None, "worker_pid": None,
             "worker_rss_mb": None, "replay": spec.replay(), "engine": spec.engine, "scenario": spec.scenario,
-            "detail": "", "faults": [f.removeprefix("faults.") for f in spec.faults], "phase_deg": spec.phase_deg}
+            "detail": "", "faults": [f.removeprefix("faults.") for f in spec.faults], "phase_deg": spec.phase_deg,
+        "sets": list(spec.sets)}

@@ -16,6 +16,7 @@ import pathlib
 from typing import Any
 
 from .sections import (
+    _section_ablation,
     _section_completeness,
     _section_failed,
     _section_header,
@@ -122,6 +123,7 @@ def build_report(out_dir: pathlib.Path) -> pathlib.Path:
         lines += ["**results.jsonl holds no usable run yet.**", ""]
     lines += _section_completeness(campaign, clean, problems)
     lines += _section_table_iv2(summary)
+    lines += _section_ablation(clean)
     iv1_lines, iv1_rows = _section_table_iv1(table)
     lines += iv1_lines
 

@@ -227,9 +227,16 @@ def acquire(k: Knowledge, config: GuidanceConfig, layout: ThrusterLayout, geomet
             profile: Profile = "phase3") -> tuple[np.ndarray, GuidanceStatus]:
     """Acquisition, while the target's attitude is unknown (no valid estimate yet, or lost): hold a safe standoff
     (at least ``acquire_standoff_m``, never closer than now) with the relative velocity nulled, and point the
-    camera at the target so the aid is imaged as soon as it turns into view; approach resumes when it is."""
+    camera at the target so the aid is imaged as soon as it turns into view; approach resumes when it is.
+
+    With ``acquire_close_to_m`` > 0 (``modern``) the chase instead closes along the line of sight to that range
+    (still never inside ``acquire_standoff_m``): far out an aid seen obliquely gives two poses that neither the
+    image nor a weak prior tells apart (weak perspective), and from closer the rival pose no longer fits. The
+    position estimate it flies on is valid (guidance holds otherwise), so closing is as safe as holding."""
     rng = float(np.linalg.norm(k.chase_pos))
     standoff = max(config.acquire_standoff_m, rng)
+    if config.acquire_close_to_m > 0.0:
+        standoff = max(config.acquire_standoff_m, min(rng, config.acquire_close_to_m))
     goal = k.chase_pos / rng * standoff if rng > 1e-6 else k.chase_pos.copy()
     a_c = qt.dcm(k.q_c)
     errors = line_of_sight_errors(k.chase_pos, k.q_c, geometry.camera_offset)

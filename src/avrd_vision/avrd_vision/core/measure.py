@@ -231,7 +231,8 @@ class PoseMeasurer:
                                              self._prior_at(t_epoch), self.config.ambiguity_margin_deg)
             return interpret(uv, frames.imu.attitude, g, cam.focal_m, cam.pixel_m,
                              self.config.mprove_passes, self.config.mprove_max_passes, self.config.newton_tol_px,
-                             self._prior_at(t_epoch), self.config.ambiguity_margin_deg, prior=prior)
+                             self._prior_at(t_epoch), self.config.ambiguity_margin_deg, prior=prior,
+                             refuse_frontal=self.config.frontal_choice == "refuse")
 
         uv = compensate_motion(lamps, self.config.motion_compensation)
         res = solve(uv)

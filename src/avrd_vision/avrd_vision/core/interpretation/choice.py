@@ -15,7 +15,10 @@ not facing it drops a solution) the one nearest the prior attitude is taken, but
 more than AMBIGUITY_SEPARATION_DEG away from it is at least ``ambiguity_margin_deg`` farther from the prior:
 otherwise the prior cannot tell them apart and the measurement is invalid ("ambiguous pose"), not a guess.
 Without a prior the one whose aid normal points most nearly at the camera is taken (the aid is normally viewed
-nearly face-on) (docs/seed-digest.md §4.5).
+nearly face-on) (docs/seed-digest.md §4.5) — or, with ``refuse_frontal`` (``vision.frontal_choice: refuse``), the
+measurement is invalid when another solution is AMBIGUITY_SEPARATION_DEG or more away: an aid seen obliquely from
+afar has two mirror poses equally frontal, and a filter started on the wrong one follows its mirror motion (a
+torque-free motion too) after the two cross at face-on; one uniform-phase start crashed so at 3000 deg/h.
 """
 from __future__ import annotations
 
@@ -94,6 +97,7 @@ def choose(
     a_c: np.ndarray,
     geometry: Geometry,
     prior: PosePrior | None = None,
+    refuse_frontal: bool = False,
 ) -> Interpretation:
     """The solution taken among ``good`` (the distinct admissible solutions, at least one; module docstring).
 
@@ -121,5 +125,10 @@ def choose(
                                                 a_c, geometry)))
 
         best = max(good, key=frontal)
+        if refuse_frontal and any(angle_between_deg(cast(np.ndarray, g.target_attitude),
+                                                    cast(np.ndarray, best.target_attitude)) >= AMBIGUITY_SEPARATION_DEG
+                                  for g in good if g is not best):
+            return Interpretation(False, f"ambiguous pose: {len(good)} solutions and no prior to choose",
+                                  best.chase_position, best.target_attitude, best.residual_px, best.passes, len(good))
     best.candidates = len(good)
     return best

@@ -86,6 +86,7 @@ def interpret(
     ambiguity_margin_deg: float = AMBIGUITY_MARGIN_DEG,
     damped_passes: int = 40,
     prior: PosePrior | None = None,
+    refuse_frontal: bool = False,
 ) -> Interpretation:
     """P3P starts (ATITUD if none), MPROVE on each, then the choice of solution (module docstring). Never raises.
 
@@ -140,7 +141,8 @@ def interpret(
         good.append(res)
     if not good:
         return Interpretation(False, failures[0] if failures else "no solution")
-    return choose(good, prior_attitude if prior_ok else None, ambiguity_margin_deg, a_c, geometry, prior)
+    return choose(good, prior_attitude if prior_ok else None, ambiguity_margin_deg, a_c, geometry, prior,
+                  refuse_frontal)
 
 
 def interpret_closed_form(
