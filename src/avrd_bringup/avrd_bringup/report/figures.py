@@ -52,7 +52,10 @@ OUTCOME_COLOURS: dict[Outcome, str] = {
     Outcome.TIME_LIMIT: "tab:purple", Outcome.TARGET_LOST: "tab:olive", Outcome.ABORTED: "tab:gray",
 }
 """Panel-title colour per outcome (looked up with the row's plain string; anything else is black)."""
-PROFILE_COLOURS = {"phase2": "tab:blue", "phase3": "tab:red", "modern": "tab:green"}
+PROFILE_COLOURS = {"phase2": "tab:blue", "phase3": "tab:red", "modern": "tab:green",
+                   # the ablation variants of modern (avrd_common.profile.VARIANTS)
+                   "modern-aids": "tab:orange", "modern-rf": "tab:purple", "modern-accel": "tab:brown",
+                   "modern-guidance": "tab:pink", "modern-choice": "tab:olive"}
 
 Array = NDArray[np.float64]
 
