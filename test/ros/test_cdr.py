@@ -1,17 +1,17 @@
-"""avrd_ros.cdr: the nodes' own decoding and encoding of serialised messages reads and writes exactly what rclpy does
-(every field, every float bit), for every message type of the graph, with random contents."""
+"""avrd_ros.cdr (rosbags' serde): the nodes' decoding and encoding of serialised messages reads and writes exactly what
+rclpy does (every field, every float bit), for every message type of the graph, with random contents."""
 from __future__ import annotations
 
 import math
 import random
 import re
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 pytestmark = pytest.mark.ros
 
-EXTRA_TYPES = ("sensor_msgs/msg/CameraInfo", "visualization_msgs/msg/MarkerArray", "visualization_msgs/msg/Marker")
 
 
 def _cls(name: str):
@@ -55,15 +55,24 @@ def _fill(msg, rnd: random.Random):
     return msg
 
 
-def _same(got, ref, path: str, strict: bool = True) -> None:
-    """``got`` has ``ref``'s fields, bit for bit; ``strict``: as plain Python values (what our decoder gives)."""
+_NUMERIC = {"boolean": np.bool_, "octet": np.uint8, "uint8": np.uint8, "int8": np.int8, "uint16": np.uint16,
+            "int16": np.int16, "uint32": np.uint32, "int32": np.int32, "uint64": np.uint64, "int64": np.int64,
+            "float": np.float32, "double": np.float64}
+
+
+def _same(got, ref, path: str, strict: bool = True, ftype: str = "") -> None:
+    """``got`` has ``ref``'s fields, bit for bit; ``strict``: as rosbags gives them (what the nodes' decoder gives:
+    plain Python scalars, numeric arrays as numpy arrays of the field's type)."""
     if hasattr(ref, "get_fields_and_field_types"):
-        for name in ref.get_fields_and_field_types():
-            _same(getattr(got, name), getattr(ref, name), f"{path}.{name}", strict)
-    elif isinstance(ref, (list, tuple, np.ndarray)) or type(ref).__name__ == "array":
+        for name, t in ref.get_fields_and_field_types().items():
+            _same(getattr(got, name), getattr(ref, name), f"{path}.{name}", strict, t)
+    elif isinstance(ref, (list, tuple, np.ndarray, bytes)) or type(ref).__name__ == "array":
         assert len(got) == len(ref), path
+        elem = re.sub(r"^sequence<([^,>]+).*$|^(.+)\[\d+\]$", lambda m: m.group(1) or m.group(2), ftype)
+        if strict and elem in _NUMERIC:
+            assert isinstance(got, np.ndarray) and got.dtype == _NUMERIC[elem], (path, type(got))
         for i, (a, b) in enumerate(zip(got, ref, strict=True)):
-            _same(a, b, f"{path}[{i}]", strict)
+            _same(a, b, f"{path}[{i}]", strict and elem not in _NUMERIC, elem)
     elif isinstance(ref, (float, np.floating)):
         assert not strict or type(got) is float, (path, type(got))
         assert np.float64(got).tobytes() == np.float64(ref).tobytes(), (path, got, ref)
@@ -78,69 +87,77 @@ def _same(got, ref, path: str, strict: bool = True) -> None:
 def _types() -> list[str]:
     from avrd_common import topics as tp
 
-    return sorted({t.type for t in tp.GRAPH} | set(EXTRA_TYPES))
+    return sorted({t.type for t in tp.GRAPH})
 
 
 @pytest.mark.parametrize("name", _types())
 def test_decoding_and_encoding_match_rclpy(name):
+    """What rclpy writes, rosbags reads (every field, every float bit); what rosbags writes, rclpy reads: the
+    nodes' inputs decoded, and their outputs readable by any rclpy subscriber (examples/minimal_guidance.py)."""
     from rclpy.serialization import deserialize_message, serialize_message
 
     from avrd_ros import cdr
 
     cls = _cls(name)
     rnd = random.Random(name)
-    decode, encode = cdr.decoder(cls), cdr.encoder(cls)
+    decode = cdr.decoder(cls)
     for _ in range(60):
         msg = _fill(cls(), rnd)
         raw = serialize_message(msg)
         ref = deserialize_message(raw, cls)
-        _same(decode(raw), ref, name)  # what rclpy reads, we read
-        mine = encode(msg)
+        got = decode(raw)
+        assert type(got) is cdr.message_class(cls)
+        _same(got, ref, name)  # what rclpy reads, we read
+        mine = cdr.encode(got)
         # the same layout (rclpy leaves the alignment padding uninitialised, so compare lengths and contents)
-        assert len(mine) == len(raw)
+        assert len(mine) == len(raw) and mine[:4] == b"\x00\x01\x00\x00"
         _same(deserialize_message(mine, cls), ref, name, strict=False)  # rclpy reads what we write
-        assert cdr.encode(decode(raw)) == mine  # a decoded (light) object serialises to the same bytes
 
 
-def test_big_endian_payloads_fall_back_to_rclpy(monkeypatch):
-    import rclpy.serialization
+def test_big_endian_payloads_decode_the_same():
     from rclpy.serialization import serialize_message
 
-    from avrd_msgs.msg import RunStatus
+    from avrd_msgs.msg import NavMeasurement, RunStatus
     from avrd_ros import cdr
 
-    raw = serialize_message(RunStatus(state="running", detail="x"))
-    seen = []
-    monkeypatch.setattr(rclpy.serialization, "deserialize_message", lambda data, cls: seen.append((data, cls)) or 7)
-    assert cdr.decoder(RunStatus)(raw[:1] + b"\x00" + raw[2:]) == 7  # encapsulation CDR_BE: rclpy decodes it
-    assert seen and seen[0][1] is RunStatus
-    assert cdr.decoder(RunStatus)(raw).state == "running" and len(seen) == 1  # CDR_LE: ours
+    store = cdr.typestore()
+    for cls, msg in ((RunStatus, RunStatus(state="running", detail="x", sim_time=1.25)),
+                     (NavMeasurement, _fill(NavMeasurement(), random.Random(5)))):
+        le = cdr.decoder(cls)(serialize_message(msg))
+        be = bytes(store.serialize_cdr(le, cdr.typename(cls), little_endian=False))
+        assert be[1] == 0  # encapsulation CDR_BE
+        _same(cdr.decoder(cls)(be), msg, cls.__name__)
 
 
 def test_wire_is_the_message_to_msg_builds():
-    """``msg_convert.wire(to_msg, ...)`` serialises the message ``to_msg(...)`` returns (the light objects it builds
-    meanwhile do not escape: the next call builds messages again)."""
-    from rclpy.serialization import deserialize_message
+    """``msg_convert.wire(to_msg, ...)`` gives the bytes of the message ``to_msg(...)`` returns: rclpy reads from them
+    that very message, field for field and bit for bit, from as many bytes as its own serialisation (rclpy leaves the
+    alignment padding uninitialised, rosbags writes zeros: the bytes can differ only there); the rosbags objects it
+    builds meanwhile do not escape (the next call builds rclpy messages again)."""
+    from rclpy.serialization import deserialize_message, serialize_message
 
     from avrd_bringup import pipeline, scenario
     from avrd_bringup.assembly import build_stages
     from avrd_common.types import SimInput
-    from avrd_ros import cdr
     from avrd_ros import msg_convert as mc
 
     sc = scenario.load("short_oracle")
     r = pipeline.run_pure(sc, record=True)
     ci = build_stages(sc).sim.step(SimInput()).cycle
+    tips = SimpleNamespace(chase_docking_tip=np.array([1.0, 0.0, 0.0]), target_docking_tip=np.array([0.0, 0.5, 2.0]))
     calls = [(mc.cycle_to_msg, ci, 0.25)]
     for h in r.history[:: max(len(r.history) // 5, 1)]:
         calls += [(mc.measurement_to_msg, h.measurement), (mc.position_to_msg, h.position),
-                  (mc.command_to_msg, h.command), (mc.centroids_to_msg, h.measurement, [h.truth.chase.t] * 2),
-                  (mc.chase_to_msg, h.truth.chase, h.cycle, 1.5), (mc.target_to_msg, h.truth.target, h.cycle)]
+                  (mc.command_to_msg, h.command), (mc.guidance_status_to_msg, h.status),
+                  (mc.centroids_to_msg, h.measurement, [h.truth.chase.t] * 2),  # padded with not-imaged centroids
+                  (mc.chase_to_msg, h.truth.chase, h.cycle, 1.5), (mc.target_to_msg, h.truth.target, h.cycle),
+                  (mc.run_status_to_msg, h.truth.chase.t, h.cycle, "running", "", 1.5, None, h.truth.chase,
+                   h.truth.target, tips, "")]
         if h.attitude is not None:
             calls.append((mc.attitude_to_msg, h.attitude))
     for fn, *args in calls:
         raw = mc.wire(fn, *args)
         msg = fn(*args)
-        assert not hasattr(type(msg), "message_type"), "a generated message, not a light stand-in"
+        assert type(msg).__module__.startswith("avrd_msgs.msg."), "a generated (rclpy) message, not rosbags'"
+        assert isinstance(raw, bytes) and len(raw) == len(serialize_message(msg)), fn.__name__
         _same(deserialize_message(raw, type(msg)), msg, fn.__name__, strict=False)
-        assert raw == cdr.encode(msg)

@@ -151,11 +151,15 @@ def test_fast_construction_builds_the_constructors_messages():
         mc._new = original
     from avrd_ros import cdr
 
+    def canonical(msg) -> bytes:
+        """``msg``'s every field, bit for bit: rclpy's bytes read and written again by rosbags, which zeroes the
+        alignment padding that rclpy's serialize_message leaves uninitialised (two equal messages could differ
+        there: the flaky byte differences seen before)."""
+        return cdr.encode(cdr.decoder(type(msg))(serialize_message(msg)))
+
     assert len(built) == len(reference)
     for a, b in zip(built, reference, strict=True):
         assert type(a) is type(b)
-        # every field, bit for bit: avrd_ros.cdr zeroes the alignment padding, which rclpy's serialize_message leaves
-        # uninitialised (two equal messages could differ there: the flaky byte differences seen before)
-        assert cdr.encode(a) == cdr.encode(b), type(a).__name__
+        assert canonical(a) == canonical(b), type(a).__name__
         assert len(serialize_message(a)) == len(serialize_message(b)), type(a).__name__
     assert mc._new(type(built[0])).cycle == 0, "fields left out: the constructor's defaults"

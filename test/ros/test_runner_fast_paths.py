@@ -31,32 +31,3 @@ def test_the_figures_from_the_recorded_messages_are_the_bags(tmp_path):
     assert r.state == "finished"
     figures = consistency_of_bag(tmp_path / "bag", sc)
     assert figures and {k: getattr(r, k) for k in figures} == figures
-
-
-def test_the_recorders_fast_mcap_write_writes_what_rosbags_writes(tmp_path):
-    """The recorder's own MCAP message write (``recorder._fast_mcap_write``) gives the very bag rosbags' ``write``
-    gives: the same .mcap bytes (chunks, indexes, statistics) and metadata.yaml, over more than one chunk."""
-    import random
-
-    from rosbags.rosbag2 import StoragePlugin, Writer
-
-    from avrd_bringup.recorder import _fast_mcap_write, avrd_typestore
-
-    store = avrd_typestore()
-    rnd = random.Random(3)
-    topics = [(t.name, t.type) for t in tp.GRAPH][:6]
-    msgs = [(rnd.randrange(len(topics)), 10_000 + 7 * i - rnd.randrange(5), rnd.randbytes(rnd.randrange(8, 3000)))
-            for i in range(1500)]  # ~2.2 MB: three chunks
-    for name in ("slow", "fast"):
-        (tmp_path / name).mkdir()
-        with Writer(tmp_path / name / "bag", version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-            conns = [writer.add_connection(topic, msgtype, typestore=store) for topic, msgtype in topics]
-            fast = _fast_mcap_write(writer) if name == "fast" else None
-            assert (fast is not None) == (name == "fast"), "rosbags' MCAP layout changed: the fast path is off"
-            for k, ns, data in msgs:
-                if fast is None:
-                    writer.write(conns[k], ns, data)
-                else:
-                    fast(conns[k].id, ns, data)
-    for file in ("bag.mcap", "metadata.yaml"):  # the same name: the metadata (in both files) names the .mcap
-        assert (tmp_path / "fast" / "bag" / file).read_bytes() == (tmp_path / "slow" / "bag" / file).read_bytes(), file

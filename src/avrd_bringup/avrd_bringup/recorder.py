@@ -18,20 +18,17 @@ default run — so the recorder closes the chunk and flushes the file at the end
 """
 from __future__ import annotations
 
-import functools
 import pathlib
 import struct
 import threading
 import time
-from typing import Any
 
-from ament_index_python.packages import get_package_share_directory
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from avrd_common import topics as tp
+from avrd_ros import cdr
 from avrd_ros.node_base import LOCKSTEP_QOS
 
 from .tfpack import run_status_state, transform_stamped_to_tf_message
@@ -42,70 +39,16 @@ TF_TOPICS = {tp.TF_TARGET, tp.TF_CHASE}
 TF_STATIC_TOPICS = {tp.TF_CAMERA}
 
 
-@functools.lru_cache(maxsize=1)
 def avrd_typestore():
-    """The Jazzy typestore plus avrd_msgs, from the installed interface definitions (built once per process: ~25 ms,
-    0.1 s the first time; it is only read afterwards)."""
-    store = get_typestore(Stores.ROS2_JAZZY)
-    msg_dir = pathlib.Path(get_package_share_directory("avrd_msgs")) / "msg"
-    types: dict[str, Any] = {}
-    for path in sorted(msg_dir.glob("*.msg")):
-        types.update(get_types_from_msg(path.read_text(), f"avrd_msgs/msg/{path.stem}"))
-    store.register(types)
-    return store
+    """The Jazzy typestore plus avrd_msgs, from the installed interface definitions: the one the nodes (de)serialise
+    their messages with (:func:`avrd_ros.cdr.typestore`, built once per process)."""
+    return cdr.typestore()
 
 
 def _import_type(name: str):
     pkg, _, cls = name.split("/")
     module = __import__(f"{pkg}.msg", fromlist=[cls])
     return getattr(module, cls)
-
-
-_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # MCAP Message record: opcode 0x05, length, channel, sequence, 2 times
-_CHUNK_LIMIT = 2**20  # what rosbags' MCAP writer closes a chunk at
-
-
-def _fast_mcap_write(writer):
-    """What ``writer.write(connection, ns, data)`` does with rosbags' MCAP storage (uncompressed), in one
-    ``struct.pack``: the same bytes, the same chunk index, statistics and message counts (tested against it); the
-    writer's own checks (a list search over the connections, with dataclass comparisons) and its field-by-field
-    record writes made up most of the recorder's time per message. None (use ``writer.write``) when rosbags' layout
-    is not the one this mirrors (0.11.x)."""
-    storage = getattr(writer, "storage", None)
-    chunk = getattr(storage, "chunk", None)
-    if (type(storage).__name__ != "McapWriter" or chunk is None or getattr(writer, "counts", None) is None
-            or not hasattr(writer, "min_timestamp") or not hasattr(writer, "max_timestamp")
-            or getattr(writer.compression_mode, "name", "") != "NONE"
-            or not all(hasattr(storage, a) for a in ("message_start_time", "message_end_time", "channel_stats",
-                                                         "close_chunk"))
-            or not all(hasattr(chunk, a) for a in ("message_start_time", "message_end_time", "bio", "msgs"))):
-        return None
-    counts, stats, pack = writer.counts, storage.channel_stats, _MESSAGE_HEAD.pack
-
-    def write(cid: int, ns: int, data: bytes) -> None:
-        chunk = storage.chunk
-        if ns < storage.message_start_time:
-            storage.message_start_time = ns
-        if ns > storage.message_end_time:
-            storage.message_end_time = ns
-        stats[cid] += 1
-        if ns < chunk.message_start_time:
-            chunk.message_start_time = ns
-        if ns > chunk.message_end_time:
-            chunk.message_end_time = ns
-        bio = chunk.bio
-        chunk.msgs[cid].append((ns, bio.tell()))
-        bio.write(pack(0x05, 22 + len(data), cid, 0, ns, ns))
-        bio.write(data)
-        if bio.tell() > _CHUNK_LIMIT:
-            storage.close_chunk()
-        counts[cid] += 1
-        if ns < writer.min_timestamp:
-            writer.min_timestamp = ns
-        if ns > writer.max_timestamp:
-            writer.max_timestamp = ns
-
-    return write
 
 
 class Recorder(Node):
@@ -137,16 +80,12 @@ class Recorder(Node):
         self._tf_static = self.writer.add_connection("/tf_static", "tf2_msgs/msg/TFMessage", typestore=self.store)
         self._static_done = False
         self._flushed = time.monotonic()
-        self._fast = _fast_mcap_write(self.writer)
         if self._tee is not None:
             self._tee.open(self.store, {c.topic: c.msgtype for c in (*self._conn.values(), self._tf, self._tf_static)})
 
     def _emit(self, conn, ns: int, data: bytes) -> None:
         """Write one message to the bag, and to the tee if there is one."""
-        if self._fast is not None:
-            self._fast(conn.id, ns, data)
-        else:
-            self.writer.write(conn, ns, data)
+        self.writer.write(conn, ns, data)
         if self._tee is not None:
             try:
                 self._tee.log(conn.topic, data, ns)
@@ -215,16 +154,14 @@ class Recorder(Node):
         storage.bio.flush()
 
     def decoded(self) -> dict[str, list]:
-        """The kept messages decoded (avrd_ros.cdr: objects with the messages' attributes), in log-time order per
-        topic, as :func:`avrd_bringup.bagread.read_bag` returns them from the bag: ``{topic: [(ns, message), ...]}``."""
-        from avrd_ros.cdr import decoder
-
-        types = {t.name: t.type for t in tp.GRAPH}
+        """The kept messages decoded by rosbags (its message objects), in log-time order per topic, as
+        :func:`avrd_bringup.bagread.read_bag` returns them from the bag: ``{topic: [(ns, message), ...]}``."""
         out: dict[str, list] = {}
         for topic, items in self.kept.items():
             if items:
-                decode = decoder(_import_type(types[topic]))
-                out[topic] = [(ns, decode(raw)) for ns, raw in sorted(items, key=lambda x: x[0])]
+                msgtype = self._conn[topic].msgtype
+                out[topic] = [(ns, self.store.deserialize_cdr(raw, msgtype))
+                              for ns, raw in sorted(items, key=lambda x: x[0])]
         return out
 
     def close(self) -> None:

@@ -71,7 +71,7 @@ class FilterNode(Node):
             # refused input (gate, NaN, non-unit quaternion, bad covariance, stamp): say why, counted in the estimate
             self.get_logger().warn(f"cycle {cycle}: measurement not used: {estimate.reason} "
                                    f"({estimate.rejected_total} refused so far)", throttle_duration_sec=5.0)
-        self.pub.publish(mc.wire(self._to_msg, estimate))  # serialised by avrd_ros.cdr: the same message
+        self.pub.publish(mc.wire(self._to_msg, estimate))  # serialised by rosbags (mc.wire): the same message
 
 
 class PositionFilterNode(FilterNode):

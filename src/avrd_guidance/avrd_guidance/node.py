@@ -58,7 +58,7 @@ class GuidanceNode(Node):
         out = self.guidance.step(GuidanceInput(
             measurement=get("meas", mc.measurement_from_msg), position=get("pos", mc.position_from_msg),
             attitude=get("att", mc.attitude_from_msg), truth=get("truth", mc.cycle_from_msg)))
-        # published serialised (avrd_ros.cdr): the same messages, without rclpy's field-by-field conversion
+        # published serialised (mc.wire: rosbags' serde): the same messages, without rclpy's field-by-field conversion
         self.pub_cmd.publish(mc.wire(mc.command_to_msg, out.command))
         self.pub_status.publish(mc.wire(mc.guidance_status_to_msg, out.status))
 

@@ -10,8 +10,9 @@ the given value replaces it; ``_new`` sets every field once through the same pro
 the same (equal, and serialised to the same bytes: tested) at a fraction of the cost.
 
 The nodes publish what they send through :func:`wire` (``publisher.publish(wire(to_msg, ...))``): the same
-``to_msg`` function builds light stand-ins instead (:func:`avrd_ros.cdr.light_class`) and :mod:`avrd_ros.cdr` serialises
-them, so the layout still lives here only, and rclpy's field-by-field conversion of the Python message is skipped.
+``to_msg`` function builds rosbags' message dataclasses instead (:func:`avrd_ros.cdr.message_class`) and rosbags
+serialises them (:func:`avrd_ros.cdr.encode`), so the layout still lives here only, and rclpy's field-by-field
+conversion of the Python message is skipped.
 """
 
 from __future__ import annotations
@@ -35,25 +36,27 @@ from . import cdr
 
 PRIMARY_FRAME = "primary"
 _CHECK_FIELDS = os.getenv("ROS_PYTHON_CHECK_FIELDS", default="") == "1"  # what the generated constructors read
-_FIELDS: dict[type, tuple[tuple[str, ...], frozenset[str], type]] = {}  # names, their set, the light class
+_FIELDS: dict[type, tuple[tuple[str, ...], frozenset[str]]] = {}  # names, their set
 
 
-_LIGHT = threading.local()  # .on, set by wire() in its thread: _new builds avrd_ros.cdr's light stand-ins
+_LIGHT = threading.local()  # .on, set by wire() in its thread: _new builds rosbags' message dataclasses
 
 
 def _new(cls, **fields):
     """``cls(**fields)`` when ``fields`` names every field of the message, without the generated constructor's
     default values for the fields it is given (see the module docstring); any other call is the constructor's.
-    Inside :func:`wire`, the light stand-in of ``cls`` (:func:`avrd_ros.cdr.light_class`) with those fields."""
+    Inside :func:`wire`, rosbags' dataclass of ``cls``'s type (:func:`avrd_ros.cdr.message_class`) with those
+    fields, the numeric arrays as numpy arrays of their type; there every field must be given (rosbags' classes
+    have no defaults)."""
     known = _FIELDS.get(cls)
     if known is None:
         names = tuple(cls.get_fields_and_field_types())
-        known = _FIELDS[cls] = (names, frozenset(names), cdr.light_class(cls))
-    names, every, light = known
+        known = _FIELDS[cls] = (names, frozenset(names))
+    names, every = known
+    if getattr(_LIGHT, "on", False):
+        return _light(cls, fields)
     if fields.keys() != every:
         return cls(**fields)
-    if getattr(_LIGHT, "on", False):
-        return light(**fields)
     msg = cls.__new__(cls)
     msg._check_fields = _CHECK_FIELDS
     for k in names:
@@ -61,10 +64,23 @@ def _new(cls, **fields):
     return msg
 
 
+_LIGHT_CLASSES: dict[type, tuple[type, tuple[tuple[str, np.dtype], ...]]] = {}
+
+
+def _light(cls, fields: dict[str, Any]):
+    known = _LIGHT_CLASSES.get(cls)
+    if known is None:
+        known = _LIGHT_CLASSES[cls] = (cdr.message_class(cls), cdr.array_fields(cls))
+    light, arrays = known
+    for k, dtype in arrays:
+        fields[k] = np.asarray(fields[k], dtype=dtype)
+    return light(**fields)
+
+
 def wire(to_msg: Callable[..., Any], *args: Any) -> bytes:
     """``to_msg(*args)`` serialised, for ``publisher.publish(bytes)``: the same message on the wire (the same field
-    values, read back identically: tested), built as light objects and serialised by :mod:`avrd_ros.cdr` instead of
-    as generated messages that rclpy then converts field by field (~3x less time for a CycleTruth)."""
+    values, read back identically by rclpy: tested), built as rosbags' message dataclasses and serialised by
+    rosbags (:mod:`avrd_ros.cdr`) instead of as generated messages that rclpy then converts field by field."""
     prev, _LIGHT.on = getattr(_LIGHT, "on", False), True
     try:
         msg = to_msg(*args)
@@ -191,7 +207,8 @@ def centroids_to_msg(meas: ty.NavMeasurement, flash_times: list[float]) -> am.La
         )
     while len(flashes) < 4:
         flashes.append(
-            _new(am.LampCentroid, valid=False, u=math.nan, v=math.nan, col=math.nan, row=math.nan, reason="not imaged")
+            _new(am.LampCentroid, stamp=_new(Time, sec=0, nanosec=0), lamp=0, valid=False, u=math.nan, v=math.nan,
+                 col=math.nan, row=math.nan, intensity=0.0, reason="not imaged")  # the defaults, all given
         )
     return _new(am.LampCentroids, header=header(meas.t, "camera"), cycle=meas.cycle, lens=meas.lens, flashes=flashes)
 

@@ -43,13 +43,15 @@ say — still receives everything published before it matched. Nothing is lost t
 
 
 FAST_DECODE = os.environ.get("AVRD_FAST_DECODE", "1") != "0"
-"""Nodes decode their inputs with :mod:`avrd_ros.cdr` (``AVRD_FAST_DECODE=0``: rclpy's own messages, to compare)."""
+"""Nodes decode their inputs with rosbags' serde (:mod:`avrd_ros.cdr`; ``AVRD_FAST_DECODE=0``: rclpy's own messages,
+to compare)."""
 
 
 def subscribe(node: Node, msg_type, topic: str, callback: Callable[[Any], None], qos=LOCKSTEP_QOS):
-    """``node.create_subscription`` for a node's input: the message arrives serialised and is decoded by
-    :func:`avrd_ros.cdr.decoder` (the same field values, without rclpy building every nested default first:
-    ~0.3 ms a cycle less for the CycleTruth alone); ``callback`` gets an object with the message's attributes."""
+    """``node.create_subscription`` for a node's input: the message arrives serialised and is decoded by rosbags
+    (:func:`avrd_ros.cdr.decoder`: the same field values, without rclpy building every nested default first:
+    ~0.2 ms a cycle less for the CycleTruth alone); ``callback`` gets rosbags' message object (the message's
+    attributes; numeric arrays as numpy arrays)."""
     if not FAST_DECODE:
         return node.create_subscription(msg_type, topic, callback, qos)
     from .cdr import decoder

@@ -49,7 +49,6 @@ from avrd_msgs.msg import (
     VelocityIncrement,
 )
 from avrd_ros import msg_convert as mc
-from avrd_ros.cdr import encode
 from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section, subscribe
 
 from . import viz
@@ -230,26 +229,24 @@ class SimNode(Node):
         assert ci is not None
         fuel = float(out.fuel_used_kg)
         if self.pub_rf is not None and self.stage.rf is not None:  # before the truth: they gate the same cycle
-            self.pub_rf.publish(encode(rf_to_msg(self.stage.rf)))
+            self.pub_rf.publish(rf_to_msg(self.stage.rf))
         if self.pub_accel is not None and self.stage.accel is not None:
-            self.pub_accel.publish(encode(accel_to_msg(self.stage.accel)))
-        # published serialised (mc.wire, avrd_ros.cdr): the same messages, without rclpy's field-by-field conversion
+            self.pub_accel.publish(accel_to_msg(self.stage.accel))
+        # published serialised (mc.wire: rosbags' serde): the same messages, without rclpy's field-by-field conversion
         self.pub_cycle.publish(mc.wire(mc.cycle_to_msg, ci, fuel))
         epoch = ci.flashes[3]
         self.pub_chase.publish(mc.wire(mc.chase_to_msg, epoch.chase, ci.cycle, fuel))
         self.pub_target.publish(mc.wire(mc.target_to_msg, epoch.target, ci.cycle))
         t = epoch.chase.t
-        self.pub_tf["target"].publish(encode(viz.transform(t, "primary", "target", (0, 0, 0), epoch.target.attitude)))
-        self.pub_tf["chase"].publish(encode(viz.transform(t, "primary", "chase", epoch.chase.position,
-                                                          epoch.chase.attitude)))
-        self.pub_tf["camera"].publish(encode(viz.transform(t, "chase", "camera", self.geometry.camera_offset,
-                                                           (0, 0, 0, 1))))
+        self.pub_tf["target"].publish(viz.transform(t, "primary", "target", (0, 0, 0), epoch.target.attitude))
+        self.pub_tf["chase"].publish(viz.transform(t, "primary", "chase", epoch.chase.position, epoch.chase.attitude))
+        self.pub_tf["camera"].publish(viz.transform(t, "chase", "camera", self.geometry.camera_offset, (0, 0, 0, 1)))
         self.path.append(epoch.chase.position.copy())
         if ci.cycle % viz.PATH_EVERY_CYCLES == 0 and len(self.path) > 1:
             segment = self.path[max(self._path_sent - 1, 0):]  # from the previous segment's last point: they join
-            self.pub_path.publish(encode(viz.path_marker(t, segment, ci.cycle // viz.PATH_EVERY_CYCLES)))
+            self.pub_path.publish(viz.path_marker(t, segment, ci.cycle // viz.PATH_EVERY_CYCLES))
             self._path_sent = len(self.path)
-        self.pub_clock.publish(encode(Clock(clock=mc.stamp(self.truth.t))))
+        self.pub_clock.publish(Clock(clock=mc.stamp(self.truth.t)))
         self.pub_status.publish(mc.wire(self._status, "running"))
 
     def _status(self, state: str, outcome: str = "", detail: str = "") -> RunStatus:

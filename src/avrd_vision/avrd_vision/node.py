@@ -23,7 +23,6 @@ from avrd_common.types import VisionInput
 from avrd_common.wiring import Wiring
 from avrd_msgs.msg import AttitudeEstimate, CycleTruth, LampCentroids, NavMeasurement, PositionEstimate
 from avrd_ros import msg_convert as mc
-from avrd_ros.cdr import encode
 from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section, subscribe
 
 from .config import VisionConfig
@@ -58,7 +57,7 @@ class VisionNode(Node):
         prior, pos_prior = inputs.get("prior"), inputs["pos_prior"]
         out = self.stage.step(VisionInput(ci, mc.attitude_from_msg(prior) if prior is not None else None,
                                           mc.position_from_msg(pos_prior) if pos_prior is not None else None))
-        # published serialised (mc.wire, avrd_ros.cdr): the same messages, without rclpy's field-by-field conversion
+        # published serialised (mc.wire: rosbags' serde): the same messages, without rclpy's field-by-field conversion
         self.pub_meas.publish(mc.wire(mc.measurement_to_msg, out.measurement))
         self.pub_centroids.publish(mc.wire(mc.centroids_to_msg, out.measurement, [f.chase.t for f in ci.flashes]))
         if out.image is not None:
@@ -68,9 +67,9 @@ class VisionNode(Node):
         ok, png = cv2.imencode(".png", image)
         if not ok:
             return
-        self.pub_image.publish(encode(CompressedImage(header=mc.header(t, "camera"), format="mono8; png compressed",
-                                                      data=png.tobytes())))
-        self.pub_info.publish(encode(camera_info(self.stage.camera(lens), t)))
+        self.pub_image.publish(CompressedImage(header=mc.header(t, "camera"), format="mono8; png compressed",
+                                               data=png.tobytes()))
+        self.pub_info.publish(camera_info(self.stage.camera(lens), t))
 
 
 def camera_info(cam: Camera, t: float) -> CameraInfo:
