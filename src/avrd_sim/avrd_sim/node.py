@@ -28,6 +28,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from avrd_common import geometry as geo
 from avrd_common import topics as tp
+from avrd_common.aids import aid_geometries, aids_of
 from avrd_common.cycle_gate import CycleGate
 from avrd_common.faults import FaultsConfig
 from avrd_common.outcomes import Outcome
@@ -98,6 +99,8 @@ class SimNode(Node):
                               sensors=section(scenario, "sensors", SensorsConfig) if "sensors" in scenario else None)
         self.truth = self.stage.truth
         self.geometry = geo.Geometry()
+        # every docking aid's lamps (target frame) for Foxglove: all dimmed at start, the measured one each cycle
+        self.aid_lamps = [g.lamps for g in aid_geometries(self.geometry, aids_of(scenario["target"]))]
         q = LOCKSTEP_QOS
         self.pub_clock = self.create_publisher(Clock, tp.CLOCK, 10)
         self.pub_cycle = self.create_publisher(CycleTruth, tp.CYCLE_TRUTH, q)
@@ -108,6 +111,7 @@ class SimNode(Node):
                        for name, topic in (("target", tp.TF_TARGET), ("chase", tp.TF_CHASE), ("camera", tp.TF_CAMERA))}
         self.pub_markers = self.create_publisher(MarkerArray, tp.MARKERS, q)
         self.pub_path = self.create_publisher(Marker, tp.PATH_MARKER, q)
+        self.pub_aid = self.create_publisher(Marker, tp.AID_MARKER, q)
         # the auxiliary sensors (issue 13), each on its own topic when the scenario enables it
         self.pub_rf = self.create_publisher(RangeDirection, tp.RF, q) if self.wiring.rf else None
         self.pub_accel = self.create_publisher(VelocityIncrement, tp.ACCELEROMETER, q) if self.wiring.accelerometer \
@@ -140,7 +144,9 @@ class SimNode(Node):
         if self.state == "discovery":
             missing = self._graph_missing()
             if not missing:
-                self.pub_markers.publish(viz.scene_markers(self.geometry))
+                scene = viz.scene_markers(self.geometry)
+                scene.markers.extend(viz.aid_markers(self.aid_lamps).markers)
+                self.pub_markers.publish(scene)
                 self._release(self.stage.step(SimInput()))
             elif now - self._since > self.run_config.discovery_timeout_s:
                 self._abort(f"discovery: no match within {self.run_config.discovery_timeout_s:.0f} s for "
@@ -187,8 +193,10 @@ class SimNode(Node):
         started = time.perf_counter()
         self.wall_per_cycle.append(time.monotonic() - self._since)
         try:
-            out = self.stage.step(SimInput(mc.command_from_msg(inputs["cmd"]),
-                                           mc.measurement_from_msg(inputs["meas"])))
+            meas = inputs["meas"]
+            self.pub_aid.publish(viz.aid_in_use_marker(self.aid_lamps, int(meas.aid), bool(meas.valid),
+                                                       self.truth.t))
+            out = self.stage.step(SimInput(mc.command_from_msg(inputs["cmd"]), mc.measurement_from_msg(meas)))
             self._release(out)
         finally:
             self.busy_s += time.perf_counter() - started
