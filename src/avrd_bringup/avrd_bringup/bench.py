@@ -46,12 +46,16 @@ def measure(scenario, repeats: int = 3) -> dict[str, Any]:
     from . import pipeline, runner
 
     pipeline.run_pure(scenario)  # warm-up: imports, caches (the same code then runs in the graph)
-    pure = pipeline.run_pure(scenario)
+    # the median of several pure runs by wall time: one run on a shared machine can take twice as long, and every
+    # ratio to the graph divides by it
+    pures = sorted((pipeline.run_pure(scenario) for _ in range(max(repeats, 1))), key=lambda r: r.wall_time_s)
+    pure = pures[len(pures) // 2]
     vision_parts = vision_breakdown(scenario)
     out: dict[str, Any] = {
         "scenario": scenario.name, "seed": scenario.seed, "outcome": pure.outcome.value, "sim_time_s": pure.sim_time_s,
         "cycles": pure.cycles, "pure": {"wall_s": pure.wall_time_s, "rtf": pure.realtime_factor,
-                                        "per_cycle_ms": dict(pure.busy_per_cycle_ms_by_stage)},
+                                        "per_cycle_ms": dict(pure.busy_per_cycle_ms_by_stage),
+                                        "wall_s_all": [r.wall_time_s for r in pures]},
         "vision_parts_ms_per_cycle": vision_parts,
     }
     with tempfile.TemporaryDirectory() as tmp:
@@ -78,7 +82,8 @@ def measure(scenario, repeats: int = 3) -> dict[str, Any]:
     from .campaign.plan import DEFAULT_ENGINE
 
     out["campaign"] = throughput(runs=4, workers=2)
-    out["campaign_nominal"] = throughput(runs=4, workers=2, scenario="nominal", engine=DEFAULT_ENGINE)
+    # 8 runs: with 4, one slow start (a worker's first run) moves the rate by a quarter
+    out["campaign_nominal"] = throughput(runs=8, workers=2, scenario="nominal", engine=DEFAULT_ENGINE)
     out["campaign_nominal_graph"] = throughput(runs=4, workers=2, scenario="nominal", engine="graph")
     head = headline(out)
     targets, bounds = judge(head, out)
