@@ -135,10 +135,13 @@ def test_table_iv1_ratios(tmp_path):
 
 def test_the_ablation_section_pairs_each_variant_with_its_profile():
     from avrd_bringup.report.sections import _section_ablation
+    from avrd_bringup.report.stats import clean_row
 
-    def row(profile, rate, outcome, t, fuel=9.0):
-        return {"profile": profile, "rate_deg_h": rate, "status": "ok", "outcome": outcome, "sim_time_s": t,
-                "fuel_used_kg": fuel}
+    def row(profile, rate, outcome, t, fuel=9.0):  # a results row as the report reads it (clean_row, as build does)
+        clean, problem = clean_row({"run_id": f"{profile}-{t}", "profile": profile, "rate_deg_h": rate,
+                                    "status": "ok", "outcome": outcome, "sim_time_s": t, "fuel_used_kg": fuel})
+        assert clean is not None, problem
+        return clean
 
     rows = [row("modern", 1000.0, "docked", 160.0), row("modern", 1000.0, "docked", 170.0),
             row("modern-rf", 1000.0, "docked", 200.0), row("modern-rf", 1000.0, "docked", 300.0),  # late: not ≤ 280

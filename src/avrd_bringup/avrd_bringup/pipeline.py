@@ -77,14 +77,20 @@ def run_pure(scenario: Scenario, record: bool = False) -> RunResult:
     return result
 
 
-def consistency_of_bag(bag_dir: str | pathlib.Path, scenario: Scenario) -> dict[str, float | None]:
-    """The same figures for a graph run, from its bag (None values when the bag holds no estimate cycle)."""
+def _run_meta(scenario: Scenario) -> dict[str, object]:
+    """The trajectory metadata the consistency figures are computed with (the outcome is not needed for them)."""
+    return {"outcome": None, "profile": scenario.profile, "axis": str(scenario.target.tumble_axis),
+            "rate_deg_h": scenario.target.tumble_rate_deg_h, "seed": scenario.seed}
+
+
+def consistency_of_bag(bag_dir: str | pathlib.Path, scenario: Scenario,
+                       bag: dict[str, list] | None = None) -> dict[str, float | None]:
+    """The same figures for a graph run, from its bag (None values when the bag holds no estimate cycle); ``bag``:
+    its messages already decoded (``read_bag``'s shape; the runner passes what the recorder kept)."""
     from .analysis.consistency import run_metrics
     from .trajectory import from_bag
 
-    meta = {"outcome": None, "profile": scenario.profile, "axis": str(scenario.target.tumble_axis),
-            "rate_deg_h": scenario.target.tumble_rate_deg_h, "seed": scenario.seed}
-    return run_metrics(from_bag(bag_dir, meta))
+    return run_metrics(from_bag(bag_dir, _run_meta(scenario), bag=bag))
 
 
 def consistency_of(history: list[CycleRecord], scenario: Scenario) -> dict[str, float | None]:
@@ -92,6 +98,4 @@ def consistency_of(history: list[CycleRecord], scenario: Scenario) -> dict[str, 
     from .analysis.consistency import run_metrics
     from .trajectory import from_history
 
-    meta = {"outcome": None, "profile": scenario.profile, "axis": str(scenario.target.tumble_axis),
-            "rate_deg_h": scenario.target.tumble_rate_deg_h, "seed": scenario.seed}
-    return run_metrics(from_history(history, meta))
+    return run_metrics(from_history(history, _run_meta(scenario)))

@@ -284,14 +284,7 @@ def _consistency(bag_dir: pathlib.Path, scenario: Scenario, recorded: dict[str, 
     same values the bag reader gives) instead of reading the bag back (~0.15 s a run); the bag when none were kept."""
     from .pipeline import consistency_of_bag
 
-    if not recorded:
-        return consistency_of_bag(bag_dir, scenario)
-    from .analysis.consistency import run_metrics
-    from .trajectory import from_bag
-
-    meta = {"outcome": None, "profile": scenario.profile, "axis": str(scenario.target.tumble_axis),
-            "rate_deg_h": scenario.target.tumble_rate_deg_h, "seed": scenario.seed}  # as consistency_of_bag's
-    return run_metrics(from_bag(bag_dir, meta, bag=recorded))
+    return consistency_of_bag(bag_dir, scenario, bag=recorded or None)
 
 
 def _final_result(recorder) -> RunResult | None:

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .stats import POOLED, _num, _profile_key
+from .stats import POOLED, _num, _profile_key, _summarise_cell
 from .tables import (
     PAPER_TABLE_IV2,
     PROFILE_LABEL,
@@ -255,26 +255,18 @@ def _section_failed(clean: list[dict[str, Any]]) -> list[str]:
 def _section_ablation(rows: list[dict[str, Any]]) -> list[str]:
     """The ablation table (issue 13 §4): each variant of a profile (``avrd_common.profile.VARIANTS``) next to the
     profile itself, per rate and over all rates: docked within 280 s and the change against the profile (the runs
-    are paired: same seeds and starts), the median time and fuel of those dockings, crashes. Empty when the campaign
-    has no variant with its profile."""
-    from avrd_common.constants import TIME_LIMIT
+    are paired: same seeds and starts), the median time and fuel of those dockings, crashes — the cell statistics
+    of Table IV-2 (:func:`.stats._summarise_cell`). Empty when the campaign has no variant with its profile."""
     from avrd_common.profile import VARIANTS
 
-    ok = [r for r in rows if r.get("status") == "ok"]
-    have = {str(r.get("profile")) for r in ok}
+    have = {str(r.get("profile")) for r in rows if r.get("status") == "ok"}
     variants = [v for v, (base, _sets) in VARIANTS.items() if v in have and base in have]
     if not variants:
         return []
 
-    def cell(profile: str, rate: float | None) -> tuple[int, int, float | None, float | None, int]:
-        runs = [r for r in ok if r.get("profile") == profile and (rate is None or r.get("rate_deg_h") == rate)]
-        docked = [r for r in runs if r.get("outcome") == "docked" and _num(r.get("sim_time_s")) is not None
-                  and float(r["sim_time_s"]) <= TIME_LIMIT]
-        t = [float(r["sim_time_s"]) for r in docked]
-        f = [float(r["fuel_used_kg"]) for r in docked if _num(r.get("fuel_used_kg")) is not None]
-        crashed = sum(1 for r in runs if r.get("outcome") == "crashed")
-        return (len(docked), len(runs), float(np.median(t)) if t else None, float(np.median(f)) if f else None,
-                crashed)
+    def cell(profile: str, rate: float | None) -> dict[str, Any]:
+        runs = [r for r in rows if r.get("profile") == profile and (rate is None or r.get("rate_deg_h") == rate)]
+        return _summarise_cell(profile, POOLED, rate if rate is not None else float("nan"), runs)
 
     lines = ["## Ablation: what each addition buys", "",
              "Each variant is its profile with one addition switched back to Phase 3's (the overrides in the second "
@@ -282,21 +274,20 @@ def _section_ablation(rows: list[dict[str, Any]]) -> list[str]:
              "variant minus profile. Times and fuel: medians of the runs docked within 280 s.", ""]
     header = ["system", "switched off", "rate (deg/h)", "docked ≤ 280 s", "Δ", "time (s)", "fuel (kg)", "crashed"]
     body = []
-    rates: list[float | None] = [*sorted({float(r["rate_deg_h"]) for r in ok if r.get("profile") in have}), None]
-    bases = list(dict.fromkeys(VARIANTS[v][0] for v in variants))
-    for base in bases:
+    rates: list[float | None] = [*sorted({float(r["rate_deg_h"]) for r in rows if r.get("profile") in have}), None]
+    for base in dict.fromkeys(VARIANTS[v][0] for v in variants):
         for rate in rates:
-            k0, n0, t0, f0, c0 = cell(base, rate)
-            if n0 == 0:
+            b = cell(base, rate)
+            if b["completed"] == 0:
                 continue
             label = "all" if rate is None else _rate(rate)
-            body.append([PROFILE_LABEL.get(base, base), "—", label, f"{k0}/{n0}", "", _f(t0, 1), _f(f0, 2), str(c0)])
+            body.append([PROFILE_LABEL.get(base, base), "—", label, f"{b['docked_280']}/{b['completed']}", "",
+                         _f(b["time_280_median_s"], 1), _f(b["fuel_280_median_kg"], 2), str(b["crashed"])])
             for v in variants:
-                if VARIANTS[v][0] != base:
+                s = cell(v, rate) if VARIANTS[v][0] == base else None
+                if s is None or s["completed"] == 0:
                     continue
-                k, n, t, f, cr = cell(v, rate)
-                if n == 0:
-                    continue
-                delta = f"{100.0 * (k / n - k0 / n0):+.0f} pp" if n and n0 else "—"
-                body.append([v, ", ".join(VARIANTS[v][1]), label, f"{k}/{n}", delta, _f(t, 1), _f(f, 2), str(cr)])
+                delta = f"{100.0 * (s['success_280'] - b['success_280']):+.0f} pp"
+                body.append([v, ", ".join(VARIANTS[v][1]), label, f"{s['docked_280']}/{s['completed']}", delta,
+                             _f(s["time_280_median_s"], 1), _f(s["fuel_280_median_kg"], 2), str(s["crashed"])])
     return lines + _table(header, body) + [""]
