@@ -49,6 +49,7 @@ def test_every_target_is_judged_and_each_missed_one_says_what_bounds_it():
                                                                        "interpretation": 1.5, "total": 3.0},
              campaign_nominal={"runs_per_minute": 70.0, "workers": 2, "mean_run_wall_s": 1.6, "engine": "graph"})
     m["single"].update(loop_per_cycle_ms=20.0, busy_per_cycle_ms_by_node={"sim_node": 3.0, "vision_node": 5.0})
+    m["single"]["messaging_per_cycle_ms"] = {"build_serialise": 1.25, "publish": 0.5, "record": 0.5}
     h = headline(m)
     m["pure"]["per_cycle_ms"]["vision"] = 3.0  # the pure run's own vision time (the parts come from another run)
     h = headline(m)
@@ -62,4 +63,7 @@ def test_every_target_is_judged_and_each_missed_one_says_what_bounds_it():
     assert "interpretation 1.50" in bounds["vision_ms_per_cycle"]
     # loop 20 ms/cycle, pure 1 s / 100 cycles = 10 ms, callbacks 8 ms: 12 ms/cycle outside the callbacks
     assert "12.00 ms/cycle outside them" in bounds["single_over_pure"]
+    # 1.3x of 10 ms/cycle leaves 3 ms/cycle; what the run's messages took (measured in the run) is quoted beside it
+    assert "leaves 3.00 ms/cycle" in bounds["single_over_pure"]
+    assert "messages 1.25" in bounds["single_over_pure"] and "alone take 1.75" in bounds["single_over_pure"]
     assert targets["multi_rtf_full"]["measured"] == 30.0

@@ -31,3 +31,21 @@ def test_the_figures_from_the_recorded_messages_are_the_bags(tmp_path):
     assert r.state == "finished"
     figures = consistency_of_bag(tmp_path / "bag", sc)
     assert figures and {k: getattr(r, k) for k in figures} == figures
+
+
+def test_a_single_process_run_records_through_taps_and_says_what_its_messages_cost(tmp_path):
+    """The recorder hears the nodes in its process through taps (no DDS subscription of its own), the bag still has
+    every message, and the run reports the time its messages took inside the callbacks."""
+    from avrd_bringup import runner, scenario
+    from avrd_bringup.bagread import read_bag
+    from avrd_common import topics as tp
+
+    sc = scenario.load("short_oracle")
+    r = runner.run(sc, mode="single", bag_dir=tmp_path / "bag")
+    assert r.state == "finished"
+    bag = read_bag(tmp_path / "bag")
+    n = len(bag[tp.RUN_STATUS])
+    assert n > 10 and len(bag[tp.CYCLE_TRUTH]) == n - 1 and len(bag[tp.CLOCK]) == n - 1
+    msgs = r.messaging_per_cycle_ms
+    assert set(msgs) == {"build_serialise", "publish", "record"} and all(v > 0 for v in msgs.values())
+    assert sum(msgs.values()) < sum(r.busy_per_cycle_ms_by_stage.values()), "inside the node callbacks"

@@ -77,6 +77,8 @@ def measure(scenario, repeats: int = 3) -> dict[str, Any]:
             }
             if r.busy_per_cycle_ms_by_stage:
                 out[mode]["busy_per_cycle_ms_by_node"] = r.busy_per_cycle_ms_by_stage
+            if r.messaging_per_cycle_ms:
+                out[mode]["messaging_per_cycle_ms"] = r.messaging_per_cycle_ms
     out["node_imports"] = node_import_times()
     from .campaign import throughput
     from .campaign.plan import DEFAULT_ENGINE
@@ -186,10 +188,16 @@ def _bound_text(name: str, h: dict[str, Any], m: dict[str, Any]) -> str:
         loop_ms = single.get("loop_per_cycle_ms", float("nan"))
         busy = single.get("busy_per_cycle_ms_by_node") or {}
         in_nodes = sum(busy.values()) if busy else float("nan")
+        msgs = single.get("messaging_per_cycle_ms") or {}
+        build, record = msgs.get("build_serialise", float("nan")), msgs.get("record", float("nan"))
+        allowed = (TARGETS["single_over_pure"][2] - 1.0) * pure_ms
         return (f"the graph's loop takes {_f(loop_ms)} ms/cycle against {_f(pure_ms)} ms for the pure cores: "
-                f"{_f(in_nodes - pure_ms)} ms/cycle more inside the node callbacks (message conversion, cycle gating, "
-                f"publishing) and {_f(loop_ms - in_nodes)} ms/cycle outside them (the rclpy executor, DDS "
-                f"serialisation and delivery, the runner and the recorder)")
+                f"{_f(in_nodes - pure_ms)} ms/cycle more inside the node callbacks (building and serialising the "
+                f"messages {_f(build)}, rclpy's publish with Fast DDS delivering them to the other nodes "
+                f"{_f(msgs.get('publish'))}, the recorder writing them {_f(record)}; then decoding, converting, cycle "
+                f"gating) and {_f(loop_ms - in_nodes)} ms/cycle outside them (the rclpy executor, /clock in every "
+                f"node, the runner). The target leaves {_f(allowed)} ms/cycle of overhead; building, serialising and "
+                f"recording the run's messages alone take {_f(build + record)}")
     if name == "multi_rtf_full":
         imports = m.get("node_imports") or {}
         return (f"start-up and shutdown take {_f(h.get('startup_multi_s'))} s of the {_f(multi.get('wall_s'))} s run "
@@ -260,6 +268,9 @@ def print_table(m: dict[str, Any]) -> None:
     if busy:
         print("graph (single) wall time per cycle inside each node's callbacks (ms): "
               + ", ".join(f"{k} {v:.2f}" for k, v in busy.items()))
+    msgs = m["single"].get("messaging_per_cycle_ms")
+    if msgs:
+        print("  of which the messages (ms/cycle): " + ", ".join(f"{k} {_f(v)}" for k, v in msgs.items()))
     print(f"outside the lockstep loop (start-up, discovery, shutdown): single {m['startup_single_s']} s, "
           f"multi {m['startup_multi_s']} s of {m['multi']['wall_s']:.2f} s")
     imports = m.get("node_imports")

@@ -28,7 +28,7 @@ from rclpy.qos import QoSProfile
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from avrd_common import topics as tp
-from avrd_ros import cdr
+from avrd_ros import cdr, taps
 from avrd_ros.node_base import LOCKSTEP_QOS
 
 from .tfpack import run_status_state, transform_stamped_to_tf_message
@@ -52,11 +52,17 @@ def _import_type(name: str):
 
 
 class Recorder(Node):
-    """Subscribes (raw) to every topic in avrd_common.topics.GRAPH and writes each message as it arrives."""
+    """Subscribes (raw) to every topic in avrd_common.topics.GRAPH and writes each message as it arrives; the
+    ``tapped`` topics it hears through in-process taps instead (``--mode single``: their publishers share its
+    process; avrd_ros.taps), the very bytes handed to rmw, in the publisher's call."""
 
     def __init__(self, bag_dir: pathlib.Path, context=None, node_name: str = tp.RECORDER, tee=None,
-                 keep: set[str] | frozenset[str] = frozenset()) -> None:
+                 keep: set[str] | frozenset[str] = frozenset(),
+                 tapped: set[str] | frozenset[str] = frozenset()) -> None:
         super().__init__(node_name, context=context)
+        self._tapped = frozenset(tapped)
+        """Topics heard through in-process taps (avrd_ros.taps: their publishers run in this process) instead of a
+        DDS subscription; every other topic of the graph is subscribed to."""
         self._tee = tee
         self._keep = frozenset(keep)
         self.kept: dict[str, list[tuple[int, bytes]]] = {t: [] for t in self._keep}
@@ -69,11 +75,15 @@ class Recorder(Node):
         self._lock = threading.Lock()
         self._closed = False
         self.counts: dict[str, int] = {}
+        self.busy_s = 0.0  # wall time in write(): for a single-process run, inside the publishers' calls
         self.final_status_seen = False
         self.status_wall: tuple[float | None, float | None] = (None, None)  # first, last RunStatus (wall)
         self._conn = {}
         for topic in tp.GRAPH:
             self._conn[topic.name] = self.writer.add_connection(topic.name, topic.type, typestore=self.store)
+            if topic.name in self._tapped:
+                taps.add(self.context, topic.name, self.write)
+                continue
             qos = LOCKSTEP_QOS if topic.name != tp.CLOCK else QoSProfile(depth=50)
             self.create_subscription(_import_type(topic.type), topic.name, self._make_cb(topic.name), qos, raw=True)
         self._tf = self.writer.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=self.store)
@@ -130,6 +140,7 @@ class Recorder(Node):
             self._emit(self._tf, ns, data)
 
     def write(self, topic: str, raw: bytes) -> None:
+        started = time.perf_counter()
         with self._lock:
             if self._closed:
                 return
@@ -142,6 +153,7 @@ class Recorder(Node):
             self.counts[topic] = self.counts.get(topic, 0) + 1
             if topic == tp.RUN_STATUS and time.monotonic() - self._flushed > FLUSH_EVERY_S:
                 self._flush()
+            self.busy_s += time.perf_counter() - started
 
     def _flush(self) -> None:
         """Write the pending chunk and flush the file (rosbags' MCAP storage; a no-op if its layout changes)."""
@@ -168,4 +180,5 @@ class Recorder(Node):
         with self._lock:
             if not self._closed:
                 self._closed = True
+                taps.remove(self.context, self.write)
                 self.writer.close()

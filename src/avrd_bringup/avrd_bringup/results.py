@@ -67,6 +67,10 @@ class RunResult:
     loop_wall_s: float | None = None  # graph: wall time from cycle 0 to the final status (no start-up)
     wall_per_cycle_s: float | None = None
     busy_per_cycle_ms_by_stage: dict[str, float] = field(default_factory=dict)
+    # graph, one process: of that busy time, building and serialising the published messages (``build_serialise``,
+    # avrd_ros.msg_convert.wire), rclpy's publish (``publish``: rmw and Fast DDS delivering to the other nodes) and
+    # the recorder writing them (``record``), ms per cycle
+    messaging_per_cycle_ms: dict[str, float] = field(default_factory=dict)
     # --- graph runs only -----------------------------------------------------------------------------------
     bag: str | None = None
     domain: int | None = None

@@ -27,6 +27,11 @@ has, docs/node-contract.md), then runs the lockstep; a slot that never joins or 
 runner watches the run through the recorder (the final RunStatus, or silence past the timeouts), as it does for
 ``--mode multi``.
 
+The recorder of a single-process run hears the nodes of its process through in-process taps (avrd_ros.taps: the
+bytes each publisher hands to rmw, in its publish call) rather than as a DDS subscriber of every topic, which
+doubled the graph's deliveries (~0.5 ms a cycle; issue 14 §4); the topics of an ``--external`` node come through
+DDS, and with an external sim nothing is tapped. ``--mode multi`` records everything through DDS.
+
 Live (``live``, ``pace``): the recorder tees every message to a :class:`avrd_bringup.live.LiveServer`, and the
 sim delays its next cycle in wall time to ``pace`` times real time (``SimNode``); neither touches a stage.
 """
@@ -309,12 +314,15 @@ def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=Non
     recorder = sim = None
     result = _aborted("the graph did not start")
     executor = make_executor(ctx)
+    from avrd_ros.msg_convert import WIRE_SPENT
+    from avrd_ros.taps import RMW_SPENT
+
+    wire_before, rmw_before = WIRE_SPENT[0], RMW_SPENT[0]
     try:
-        recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded))
+        local = [name for name in Wiring.of(sc).nodes() if name not in external]
+        recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded), tapped=_tapped(local))
         executor.add_node(recorder)
-        for name in Wiring.of(sc).nodes():
-            if name in external:
-                continue
+        for name in local:
             node = _make_node(name, sc, ctx, pace)
             nodes.append(node)
             executor.add_node(node)
@@ -347,9 +355,24 @@ def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=Non
             n.get_name(): round(1e3 * (n.busy_s if hasattr(n, "busy_s") else n.gate.busy_s) / cycles, 3)
             for n in nodes if hasattr(n, "busy_s") or hasattr(n, "gate")
         }
+        if recorder is not None:
+            result.messaging_per_cycle_ms = {
+                "build_serialise": round(1e3 * (WIRE_SPENT[0] - wire_before) / cycles, 3),
+                "publish": round(1e3 * (RMW_SPENT[0] - rmw_before) / cycles, 3),
+                "record": round(1e3 * recorder.busy_s / cycles, 3)}
     finally:
         _close_graph(ctx, executor, recorder, nodes, result, recorded)
     return result
+
+
+def _tapped(local_nodes: list[str]) -> frozenset[str]:
+    """The topics the recorder of a single-process run hears through in-process taps (avrd_ros.taps): those whose
+    publisher is one of ``local_nodes``; an ``--external`` node's topics come through DDS. None when the sim is
+    external: the user's sim counts the recorder among the DDS subscribers of every topic (docs/node-contract.md),
+    and only this process's sim knows to count a tap as one."""
+    if tp.SIM not in local_nodes:
+        return frozenset()
+    return frozenset(t.name for t in tp.GRAPH if t.publisher in local_nodes)
 
 
 def _kept_topics(recorded: dict | None) -> frozenset[str]:
@@ -465,7 +488,7 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node, external=(), live=None
     interrupted = False
     result = _aborted("the graph did not start")
     try:
-        recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded))
+        recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded))  # every topic through DDS
         executor.add_node(recorder)
         for name in Wiring.of(sc).nodes():
             if name in external:

@@ -28,7 +28,7 @@ from avrd_msgs.msg import (
     VelocityIncrement,
 )
 from avrd_ros import msg_convert as mc
-from avrd_ros.node_base import LOCKSTEP_QOS, node_options, section, subscribe
+from avrd_ros.node_base import LOCKSTEP_QOS, advertise, node_options, section, subscribe
 
 from .config import AttitudeFilterConfig, EstimationConfig
 from .core.filter_base import FilterStage
@@ -52,7 +52,7 @@ class FilterNode(Node):
         super().__init__(name, context=context, **node_options(scenario))
         self.stage = stage
         self._to_msg = to_msg
-        self.pub = self.create_publisher(out_type, out_topic, LOCKSTEP_QOS)
+        self.pub = advertise(self, out_type, out_topic, LOCKSTEP_QOS)
         self.gate = CycleGate(inputs or {"meas", "cmd"}, self._process)
         self.gate.put("cmd", 0, None)  # no command precedes cycle 0
         subscribe(self, NavMeasurement, tp.MEASUREMENT, lambda m: self.gate.put("meas", m.cycle, m),

@@ -24,7 +24,7 @@ from avrd_msgs.msg import (
     ThrusterCommand,
 )
 from avrd_ros import msg_convert as mc
-from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section, subscribe
+from avrd_ros.node_base import LOCKSTEP_QOS, advertise, node_options, run_standalone, section, subscribe
 
 from .config import GuidanceConfig
 from .stage import make_guidance
@@ -43,8 +43,8 @@ class GuidanceNode(Node):
         self.guidance = make_guidance(section(scenario, "guidance", GuidanceConfig), scenario["guidance_mode"],
                                       scenario["profile"], aids_of(scenario["target"]))
         q = LOCKSTEP_QOS
-        self.pub_cmd = self.create_publisher(ThrusterCommand, tp.THRUSTER_COMMAND, q)
-        self.pub_status = self.create_publisher(GuidanceStatus, tp.GUIDANCE_STATUS, q)
+        self.pub_cmd = advertise(self, ThrusterCommand, tp.THRUSTER_COMMAND, q)
+        self.pub_status = advertise(self, GuidanceStatus, tp.GUIDANCE_STATUS, q)
         inputs = Wiring.of(scenario).guidance_inputs()
         self.gate = CycleGate(inputs, self._step)
         for name in inputs:

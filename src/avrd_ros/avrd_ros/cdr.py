@@ -70,12 +70,25 @@ def array_fields(cls: type) -> tuple[tuple[str, np.dtype], ...]:
     return tuple(out)
 
 
+_LAST: dict[str, tuple[bytes, Any]] = {}  # per type: the bytes decoded last and their message object
+
+
 def decoder(cls: type) -> Callable[[bytes], Any]:
-    """A function from the serialised bytes of a ``cls`` message to rosbags' message object of its type."""
+    """A function from the serialised bytes of a ``cls`` message to rosbags' message object of its type.
+
+    Bytes equal to the last ones decoded for the type give the same object again: in one process several nodes
+    receive each message (the measurement: both filters, guidance and the sim), and decoding it once saves ~0.2 ms
+    a cycle. So a decoded message is shared and must be read only (the nodes copy what they keep:
+    ``avrd_ros.msg_convert``'s ``*_from_msg``)."""
     name, deserialize = typename(cls), typestore().deserialize_cdr
 
     def decode(raw: bytes) -> Any:
-        return deserialize(raw, name)
+        last = _LAST.get(name)
+        if last is not None and last[0] == raw:
+            return last[1]
+        msg = deserialize(raw, name)
+        _LAST[name] = (bytes(raw), msg)
+        return msg
 
     return decode
 

@@ -20,12 +20,14 @@ from __future__ import annotations
 import math
 import os
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Quaternion, Vector3
+from geometry_msgs.msg import Quaternion, Transform, TransformStamped, Vector3
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
 from avrd_common import types as ty
@@ -64,6 +66,10 @@ def _new(cls, **fields):
     return msg
 
 
+new_message = _new
+"""For the shell's other message builders (avrd_sim.viz): a message with every field given, built as the generated
+class or, inside :func:`wire`, as rosbags' dataclass."""
+
 _LIGHT_CLASSES: dict[type, tuple[type, tuple[tuple[str, np.dtype], ...]]] = {}
 
 
@@ -77,16 +83,25 @@ def _light(cls, fields: dict[str, Any]):
     return light(**fields)
 
 
+WIRE_SPENT = [0.0, 0]
+"""Wall time (s) spent in :func:`wire`, building and serialising, and the messages it made, since the process
+started: ``./avrd bench`` reads what a run adds (``RunResult.messaging_per_cycle_ms``)."""
+
+
 def wire(to_msg: Callable[..., Any], *args: Any) -> bytes:
     """``to_msg(*args)`` serialised, for ``publisher.publish(bytes)``: the same message on the wire (the same field
     values, read back identically by rclpy: tested), built as rosbags' message dataclasses and serialised by
     rosbags (:mod:`avrd_ros.cdr`) instead of as generated messages that rclpy then converts field by field."""
+    started = time.perf_counter()
     prev, _LIGHT.on = getattr(_LIGHT, "on", False), True
     try:
         msg = to_msg(*args)
     finally:
         _LIGHT.on = prev
-    return cdr.encode(msg)
+    data = cdr.encode(msg)
+    WIRE_SPENT[0] += time.perf_counter() - started
+    WIRE_SPENT[1] += 1
+    return data
 
 
 def stamp(t: float) -> Time:
@@ -117,6 +132,18 @@ def quat(q) -> Quaternion:
 
 def arr4(q: Quaternion) -> np.ndarray:
     return np.array([q.x, q.y, q.z, q.w])
+
+
+def clock_to_msg(t: float) -> Clock:
+    """Sim time (s) → rosgraph_msgs/Clock (what the sim publishes on /clock)."""
+    return _new(Clock, clock=stamp(t))
+
+
+def transform_to_msg(t: float, parent: str, child: str, position, attitude) -> TransformStamped:
+    """geometry_msgs/TransformStamped of ``child`` in ``parent`` at sim time ``t``: ``position`` (m), ``attitude``
+    (quaternion x, y, z, w; child → parent)."""
+    return _new(TransformStamped, header=header(t, parent), child_frame_id=child,
+                transform=_new(Transform, translation=vec3(position), rotation=quat(attitude)))
 
 
 def _flat(a: np.ndarray, n: int) -> list[float]:

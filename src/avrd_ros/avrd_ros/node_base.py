@@ -60,6 +60,15 @@ def subscribe(node: Node, msg_type, topic: str, callback: Callable[[Any], None],
     return node.create_subscription(msg_type, topic, lambda raw: callback(decode(raw)), qos, raw=True)
 
 
+def advertise(node: Node, msg_type, topic: str, qos=LOCKSTEP_QOS):
+    """``node.create_publisher`` for a node's output, through :class:`avrd_ros.taps.TappedPublisher`: the same
+    rclpy publisher, whose publications also reach the in-process taps of the topic (the runner's recorder in
+    ``--mode single``)."""
+    from .taps import TappedPublisher
+
+    return TappedPublisher(node, msg_type, topic, qos)
+
+
 def node_options(scenario: dict[str, Any]) -> dict[str, Any]:
     """Keyword arguments for ``Node(...)``: sim time on, the scenario as one JSON parameter."""
     return {

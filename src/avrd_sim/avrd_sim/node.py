@@ -50,7 +50,8 @@ from avrd_msgs.msg import (
     VelocityIncrement,
 )
 from avrd_ros import msg_convert as mc
-from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section, subscribe
+from avrd_ros import taps
+from avrd_ros.node_base import LOCKSTEP_QOS, advertise, node_options, run_standalone, section, subscribe
 
 from . import viz
 from .config import ChaseConfig, ImuConfig, SensorsConfig, TargetConfig
@@ -101,20 +102,21 @@ class SimNode(Node):
         self.geometry = geo.Geometry()
         # every docking aid's lamps (target frame) for Foxglove: all dimmed at start, the measured one each cycle
         self.aid_lamps = [g.lamps for g in aid_geometries(self.geometry, aids_of(scenario["target"]))]
+        self.aid_in_use = viz.AidInUseMarkers(self.aid_lamps)  # built inside mc.wire: rosbags' classes
         q = LOCKSTEP_QOS
-        self.pub_clock = self.create_publisher(Clock, tp.CLOCK, 10)
-        self.pub_cycle = self.create_publisher(CycleTruth, tp.CYCLE_TRUTH, q)
-        self.pub_chase = self.create_publisher(ChaseState, tp.CHASE_TRUTH, q)
-        self.pub_target = self.create_publisher(TargetState, tp.TARGET_TRUTH, q)
-        self.pub_status = self.create_publisher(RunStatus, tp.RUN_STATUS, q)
-        self.pub_tf = {name: self.create_publisher(TransformStamped, topic, q)
+        self.pub_clock = advertise(self, Clock, tp.CLOCK, 10)
+        self.pub_cycle = advertise(self, CycleTruth, tp.CYCLE_TRUTH, q)
+        self.pub_chase = advertise(self, ChaseState, tp.CHASE_TRUTH, q)
+        self.pub_target = advertise(self, TargetState, tp.TARGET_TRUTH, q)
+        self.pub_status = advertise(self, RunStatus, tp.RUN_STATUS, q)
+        self.pub_tf = {name: advertise(self, TransformStamped, topic, q)
                        for name, topic in (("target", tp.TF_TARGET), ("chase", tp.TF_CHASE), ("camera", tp.TF_CAMERA))}
-        self.pub_markers = self.create_publisher(MarkerArray, tp.MARKERS, q)
-        self.pub_path = self.create_publisher(Marker, tp.PATH_MARKER, q)
-        self.pub_aid = self.create_publisher(Marker, tp.AID_MARKER, q)
+        self.pub_markers = advertise(self, MarkerArray, tp.MARKERS, q)
+        self.pub_path = advertise(self, Marker, tp.PATH_MARKER, q)
+        self.pub_aid = advertise(self, Marker, tp.AID_MARKER, q)
         # the auxiliary sensors (issue 13), each on its own topic when the scenario enables it
-        self.pub_rf = self.create_publisher(RangeDirection, tp.RF, q) if self.wiring.rf else None
-        self.pub_accel = self.create_publisher(VelocityIncrement, tp.ACCELEROMETER, q) if self.wiring.accelerometer \
+        self.pub_rf = advertise(self, RangeDirection, tp.RF, q) if self.wiring.rf else None
+        self.pub_accel = advertise(self, VelocityIncrement, tp.ACCELEROMETER, q) if self.wiring.accelerometer \
             else None
         # cycle k closes when guidance's command k and the measurement k (target-lost monitor) are both in
         self.gate = CycleGate({"cmd", "meas"}, self._close_cycle)
@@ -144,9 +146,7 @@ class SimNode(Node):
         if self.state == "discovery":
             missing = self._graph_missing()
             if not missing:
-                scene = viz.scene_markers(self.geometry)
-                scene.markers.extend(viz.aid_markers(self.aid_lamps).markers)
-                self.pub_markers.publish(scene)
+                self.pub_markers.publish(mc.wire(self._scene))
                 self._release(self.stage.step(SimInput()))
             elif now - self._since > self.run_config.discovery_timeout_s:
                 self._abort(f"discovery: no match within {self.run_config.discovery_timeout_s:.0f} s for "
@@ -159,10 +159,19 @@ class SimNode(Node):
             self._abort(f"{self._who_is_late()} did not answer cycle {self.cycle} within "
                         f"{self.run_config.node_timeout_s:g} s")
 
+    def _scene(self) -> MarkerArray:
+        """The scene (viz.scene_markers) and every docking aid's lamps (viz.aid_markers), in one MarkerArray."""
+        scene = viz.scene_markers(self.geometry)
+        scene.markers.extend(viz.aid_markers(self.aid_lamps).markers)
+        return scene
+
     def _graph_missing(self) -> list[str]:
+        """The topics not yet matched as the wiring expects; an in-process tap (the runner's recorder in
+        ``--mode single``: avrd_ros.taps) counts as a subscriber."""
         missing = []
         for topic, (pubs, subs) in self.wiring.expected_graph().items():
-            n_pub, n_sub = self.count_publishers(topic), self.count_subscribers(topic)
+            n_pub = self.count_publishers(topic)
+            n_sub = self.count_subscribers(topic) + taps.count(self.context, topic)
             if n_pub < pubs:
                 missing.append(f"{topic} (no publisher: {tp.BY_NAME[topic].publisher})")
             elif n_sub < subs:
@@ -194,8 +203,7 @@ class SimNode(Node):
         self.wall_per_cycle.append(time.monotonic() - self._since)
         try:
             meas = inputs["meas"]
-            self.pub_aid.publish(viz.aid_in_use_marker(self.aid_lamps, int(meas.aid), bool(meas.valid),
-                                                       self.truth.t))
+            self.pub_aid.publish(mc.wire(self.aid_in_use, int(meas.aid), bool(meas.valid), self.truth.t))
             out = self.stage.step(SimInput(mc.command_from_msg(inputs["cmd"]), mc.measurement_from_msg(meas)))
             self._release(out)
         finally:
@@ -226,7 +234,7 @@ class SimNode(Node):
             self.cycle = out.cycle.cycle
             self._publish_cycle(out)
         if out.end is not None:
-            self.pub_path.publish(viz.path_marker(self.truth.t, self.path))
+            self.pub_path.publish(mc.wire(viz.path_marker, self.truth.t, self.path))
             self._end("finished", out.end.outcome, "")
             return
         self.state = "waiting"
@@ -246,15 +254,17 @@ class SimNode(Node):
         self.pub_chase.publish(mc.wire(mc.chase_to_msg, epoch.chase, ci.cycle, fuel))
         self.pub_target.publish(mc.wire(mc.target_to_msg, epoch.target, ci.cycle))
         t = epoch.chase.t
-        self.pub_tf["target"].publish(viz.transform(t, "primary", "target", (0, 0, 0), epoch.target.attitude))
-        self.pub_tf["chase"].publish(viz.transform(t, "primary", "chase", epoch.chase.position, epoch.chase.attitude))
-        self.pub_tf["camera"].publish(viz.transform(t, "chase", "camera", self.geometry.camera_offset, (0, 0, 0, 1)))
+        self.pub_tf["target"].publish(mc.wire(viz.transform, t, "primary", "target", (0, 0, 0), epoch.target.attitude))
+        self.pub_tf["chase"].publish(mc.wire(viz.transform, t, "primary", "chase", epoch.chase.position,
+                                             epoch.chase.attitude))
+        self.pub_tf["camera"].publish(mc.wire(viz.transform, t, "chase", "camera", self.geometry.camera_offset,
+                                              (0, 0, 0, 1)))
         self.path.append(epoch.chase.position.copy())
         if ci.cycle % viz.PATH_EVERY_CYCLES == 0 and len(self.path) > 1:
             segment = self.path[max(self._path_sent - 1, 0):]  # from the previous segment's last point: they join
-            self.pub_path.publish(viz.path_marker(t, segment, ci.cycle // viz.PATH_EVERY_CYCLES))
+            self.pub_path.publish(mc.wire(viz.path_marker, t, segment, ci.cycle // viz.PATH_EVERY_CYCLES))
             self._path_sent = len(self.path)
-        self.pub_clock.publish(Clock(clock=mc.stamp(self.truth.t)))
+        self.pub_clock.publish(mc.wire(mc.clock_to_msg, self.truth.t))
         self.pub_status.publish(mc.wire(self._status, "running"))
 
     def _status(self, state: str, outcome: str = "", detail: str = "") -> RunStatus:

@@ -2,83 +2,70 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
-from geometry_msgs.msg import Point, Pose, Quaternion, TransformStamped, Vector3
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Point, Pose, TransformStamped
+from sensor_msgs.msg import CompressedImage
 from std_msgs.msg import ColorRGBA
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import Marker, MarkerArray, MeshFile
 
 from avrd_common import geometry as geo
-from avrd_ros.msg_convert import header, quat, stamp
+from avrd_ros.msg_convert import header, new_message, quat, transform_to_msg, vec3
 
-Z_TO_X = Quaternion(
-    x=0.0, y=float(np.sin(np.pi / 4)), z=0.0, w=float(np.cos(np.pi / 4))
-)  # marker cylinders lie along z
+Z_TO_X = (0.0, float(np.sin(np.pi / 4)), 0.0, float(np.cos(np.pi / 4)))  # marker cylinders lie along z
 
 
 def transform(t: float, parent: str, child: str, position, attitude) -> TransformStamped:
-    msg = TransformStamped()
-    msg.header = header(t, parent)
-    msg.child_frame_id = child
-    msg.transform.translation = Vector3(x=float(position[0]), y=float(position[1]), z=float(position[2]))
-    msg.transform.rotation = quat(attitude)
-    return msg
+    """The transform of ``child`` in ``parent`` (avrd_ros.msg_convert.transform_to_msg)."""
+    return transform_to_msg(t, parent, child, position, attitude)
 
 
-def _marker(ns: str, mid: int, frame: str, kind: int, color, scale, pose: Pose | None = None) -> Marker:
-    m = Marker()
-    m.header.frame_id = frame
-    m.ns, m.id, m.type, m.action = ns, mid, kind, Marker.ADD
-    m.pose = pose or Pose(orientation=Quaternion(w=1.0))
-    m.scale = Vector3(x=float(scale[0]), y=float(scale[1]), z=float(scale[2]))
-    m.color = ColorRGBA(r=float(color[0]), g=float(color[1]), b=float(color[2]), a=float(color[3]))
-    m.frame_locked = True
-    return m
+def _point(p) -> Point:
+    return new_message(Point, x=float(p[0]), y=float(p[1]), z=float(p[2]))
+
+
+def _pose(position=(0.0, 0.0, 0.0), orientation=(0.0, 0.0, 0.0, 1.0)) -> Pose:
+    return new_message(Pose, position=_point(position), orientation=quat(orientation))
+
+
+def _marker(ns: str, mid: int, frame: str, kind: int, color, scale, t: float = 0.0, pose: Pose | None = None,
+            points=()) -> Marker:
+    """A Marker with every field given (avrd_ros.msg_convert.new_message), so the sim publishes it through
+    ``mc.wire`` like its other messages: the same message, serialised by rosbags (zeroed padding, no conversion by
+    rclpy)."""
+    return new_message(
+        Marker, header=header(t, frame), ns=ns, id=mid, type=kind, action=Marker.ADD, pose=pose or _pose(),
+        scale=vec3(scale), color=new_message(ColorRGBA, r=float(color[0]), g=float(color[1]), b=float(color[2]),
+                                             a=float(color[3])),
+        lifetime=new_message(Duration, sec=0, nanosec=0), frame_locked=True, points=[_point(p) for p in points],
+        colors=[], texture_resource="", texture=new_message(CompressedImage, header=header(0.0, ""), format="",
+                                                            data=[]),
+        uv_coordinates=[], text="", mesh_resource="", mesh_file=new_message(MeshFile, filename="", data=[]),
+        mesh_use_embedded_materials=False)
 
 
 def scene_markers(g: geo.Geometry, t: float = 0.0) -> MarkerArray:
     """Target cylinder, docking fixtures, lamps, chase cube, camera and the 60 m depth-cue cube of Figs IV-1..5."""
-    s = stamp(t)
-    ms: list[Marker] = []
-    body = _marker(
-        "target",
-        0,
-        "target",
-        Marker.CYLINDER,
-        (0.75, 0.75, 0.8, 0.9),
-        (2 * g.target_radius, 2 * g.target_radius, 2 * g.target_half_length),
-        Pose(orientation=Z_TO_X),
-    )
-    ms.append(body)
     probe_len = float(g.target_docking_tip[0] - g.target_half_length)
-    probe = Pose(orientation=Z_TO_X)
-    probe.position = Point(x=g.target_half_length + probe_len / 2, y=0.0, z=0.0)
-    ms.append(_marker("target", 1, "target", Marker.CYLINDER, (0.9, 0.6, 0.1, 1.0), (0.15, 0.15, probe_len), probe))
-    lamps = _marker("target", 2, "target", Marker.SPHERE_LIST, (1.0, 1.0, 0.2, 1.0), (0.2, 0.2, 0.2))
-    lamps.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in g.lamps]
-    ms.append(lamps)
-    ms.append(_marker("chase", 0, "chase", Marker.CUBE, (0.3, 0.5, 0.9, 0.9), 2 * g.chase_half_size))
-    tip = Pose(orientation=Z_TO_X)
-    tip.position = Point(x=float(g.chase_docking_tip[0] + g.chase_half_size[0]) / 2, y=0.0, z=0.0)
-    ms.append(
-        _marker(
-            "chase",
-            1,
-            "chase",
-            Marker.CYLINDER,
-            (0.9, 0.6, 0.1, 1.0),
-            (0.12, 0.12, float(g.chase_docking_tip[0] - g.chase_half_size[0])),
-            tip,
-        )
-    )
-    ms.append(_marker("chase", 2, "camera", Marker.ARROW, (0.2, 1.0, 0.2, 1.0), (1.0, 0.08, 0.08)))
-    cube = _marker("scene", 0, "primary", Marker.LINE_LIST, (0.6, 0.6, 0.6, 0.6), (0.1, 0.0, 0.0))
+    chase_probe_len = float(g.chase_docking_tip[0] - g.chase_half_size[0])
     c = np.array([[x, y, z] for x in (-30, 30) for y in (-30, 30) for z in (-30, 30)], dtype=float)
     edges = [(i, j) for i in range(8) for j in range(i + 1, 8) if np.count_nonzero(c[i] != c[j]) == 1]
-    cube.points = [Point(x=c[k][0], y=c[k][1], z=c[k][2]) for e in edges for k in e]
-    ms.append(cube)
-    for m in ms:
-        m.header.stamp = s
-    return MarkerArray(markers=ms)
+    ms = [
+        _marker("target", 0, "target", Marker.CYLINDER, (0.75, 0.75, 0.8, 0.9),
+                (2 * g.target_radius, 2 * g.target_radius, 2 * g.target_half_length), t, _pose(orientation=Z_TO_X)),
+        _marker("target", 1, "target", Marker.CYLINDER, (0.9, 0.6, 0.1, 1.0), (0.15, 0.15, probe_len), t,
+                _pose((g.target_half_length + probe_len / 2, 0.0, 0.0), Z_TO_X)),
+        _marker("target", 2, "target", Marker.SPHERE_LIST, (1.0, 1.0, 0.2, 1.0), (0.2, 0.2, 0.2), t, points=g.lamps),
+        _marker("chase", 0, "chase", Marker.CUBE, (0.3, 0.5, 0.9, 0.9), 2 * g.chase_half_size, t),
+        _marker("chase", 1, "chase", Marker.CYLINDER, (0.9, 0.6, 0.1, 1.0), (0.12, 0.12, chase_probe_len), t,
+                _pose((float(g.chase_docking_tip[0] + g.chase_half_size[0]) / 2, 0.0, 0.0), Z_TO_X)),
+        _marker("chase", 2, "camera", Marker.ARROW, (0.2, 1.0, 0.2, 1.0), (1.0, 0.08, 0.08), t),
+        _marker("scene", 0, "primary", Marker.LINE_LIST, (0.6, 0.6, 0.6, 0.6), (0.1, 0.0, 0.0), t,
+                points=[c[k] for e in edges for k in e]),
+    ]
+    return new_message(MarkerArray, markers=ms)
 
 
 PATH_EVERY_CYCLES = 5
@@ -95,10 +82,8 @@ def path_marker(t: float, points: list[np.ndarray], marker_id: int = 0) -> Marke
     29.7 MB at 3000 s, issue 12). After a seek, Foxglove shows the segments from there on; the final message
     holds the whole path.
     """
-    m = _marker("path", marker_id, "primary", Marker.LINE_STRIP, (0.3, 0.8, 1.0, 1.0), (0.15, 0.0, 0.0))
-    m.header.stamp = stamp(t)
-    m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in points]
-    return m
+    return _marker("path", marker_id, "primary", Marker.LINE_STRIP, (0.3, 0.8, 1.0, 1.0), (0.15, 0.0, 0.0), t,
+                   points=points)
 
 
 AID_COLOR = (1.0, 1.0, 0.2, 0.35)
@@ -109,21 +94,34 @@ AID_IN_USE_COLOR = (0.1, 1.0, 0.3, 1.0)
 def aid_markers(aid_lamps: list[np.ndarray], t: float = 0.0) -> MarkerArray:
     """Every aid's three lamps (target frame; namespace ``aids``, id = aid id): the scene shows each aid where it is
     mounted, not only the docking face's (:func:`scene_markers` draws those in ``target``/2)."""
-    ms = []
-    for i, lamps in enumerate(aid_lamps):
-        m = _marker("aids", i, "target", Marker.SPHERE_LIST, AID_COLOR, (0.25, 0.25, 0.25))
-        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in np.asarray(lamps, dtype=float)]
-        m.header.stamp = stamp(t)
-        ms.append(m)
-    return MarkerArray(markers=ms)
+    return new_message(MarkerArray, markers=[
+        _marker("aids", i, "target", Marker.SPHERE_LIST, AID_COLOR, (0.25, 0.25, 0.25), t,
+                points=np.asarray(lamps, dtype=float))
+        for i, lamps in enumerate(aid_lamps)])
 
 
 def aid_in_use_marker(aid_lamps: list[np.ndarray], aid: int, valid: bool, t: float) -> Marker:
     """The aid the flight software commanded this cycle (``NavMeasurement.aid``), bright over its dimmed copy
     (namespace ``aid_in_use``, one id, replaced each cycle): green when its measurement was valid, red when not."""
     color = AID_IN_USE_COLOR if valid else (1.0, 0.2, 0.2, 1.0)
-    m = _marker("aid_in_use", 0, "target", Marker.SPHERE_LIST, color, (0.4, 0.4, 0.4))
-    if 0 <= aid < len(aid_lamps):
-        m.points = [Point(x=float(p[0]), y=float(p[1]), z=float(p[2])) for p in np.asarray(aid_lamps[aid], dtype=float)]
-    m.header.stamp = stamp(t)
-    return m
+    points = np.asarray(aid_lamps[aid], dtype=float) if 0 <= aid < len(aid_lamps) else ()
+    return _marker("aid_in_use", 0, "target", Marker.SPHERE_LIST, color, (0.4, 0.4, 0.4), t, points=points)
+
+
+class AidInUseMarkers:
+    """:func:`aid_in_use_marker` for one run's aids, each (aid, valid) built once and then re-stamped: only the stamp
+    changes from cycle to cycle, and a marker of ~20 nested messages costs ~0.1 ms a cycle to build. Returns a
+    shallow copy with its own header, in whichever classes the first build used (generated or, inside ``mc.wire``,
+    rosbags'): call it the same way every time."""
+
+    def __init__(self, aid_lamps: list[np.ndarray]) -> None:
+        self.aid_lamps = aid_lamps
+        self._built: dict[tuple[int, bool], Marker] = {}
+
+    def __call__(self, aid: int, valid: bool, t: float) -> Marker:
+        base = self._built.get((aid, valid))
+        if base is None:
+            base = self._built[(aid, valid)] = aid_in_use_marker(self.aid_lamps, aid, valid, t)
+        marker = copy.copy(base)
+        marker.header = header(t, base.header.frame_id)
+        return marker

@@ -12,7 +12,7 @@ from typing import Any
 import cv2
 import numpy as np
 from rclpy.node import Node
-from sensor_msgs.msg import CameraInfo, CompressedImage
+from sensor_msgs.msg import CameraInfo, CompressedImage, RegionOfInterest
 
 from avrd_common import topics as tp
 from avrd_common.aids import aids_of
@@ -23,7 +23,7 @@ from avrd_common.types import VisionInput
 from avrd_common.wiring import Wiring
 from avrd_msgs.msg import AttitudeEstimate, CycleTruth, LampCentroids, NavMeasurement, PositionEstimate
 from avrd_ros import msg_convert as mc
-from avrd_ros.node_base import LOCKSTEP_QOS, node_options, run_standalone, section, subscribe
+from avrd_ros.node_base import LOCKSTEP_QOS, advertise, node_options, run_standalone, section, subscribe
 
 from .config import VisionConfig
 from .core.camera import Camera
@@ -37,10 +37,10 @@ class VisionNode(Node):
                                  int(scenario["seed"]), faults=section(scenario, "faults", FaultsConfig),
                                  aids=aids_of(scenario["target"]))
         q = LOCKSTEP_QOS
-        self.pub_meas = self.create_publisher(NavMeasurement, tp.MEASUREMENT, q)
-        self.pub_centroids = self.create_publisher(LampCentroids, tp.CENTROIDS, q)
-        self.pub_image = self.create_publisher(CompressedImage, tp.CAMERA_IMAGE, q)
-        self.pub_info = self.create_publisher(CameraInfo, tp.CAMERA_INFO, q)
+        self.pub_meas = advertise(self, NavMeasurement, tp.MEASUREMENT, q)
+        self.pub_centroids = advertise(self, LampCentroids, tp.CENTROIDS, q)
+        self.pub_image = advertise(self, CompressedImage, tp.CAMERA_IMAGE, q)
+        self.pub_info = advertise(self, CameraInfo, tp.CAMERA_INFO, q)
         inputs = Wiring.of(scenario).vision_inputs()
         self.gate = CycleGate(inputs, self._process)
         subscribe(self, CycleTruth, tp.CYCLE_TRUTH, lambda m: self.gate.put("truth", m.cycle, m), q)
@@ -67,21 +67,25 @@ class VisionNode(Node):
         ok, png = cv2.imencode(".png", image)
         if not ok:
             return
-        self.pub_image.publish(CompressedImage(header=mc.header(t, "camera"), format="mono8; png compressed",
-                                               data=png.tobytes()))
-        self.pub_info.publish(camera_info(self.stage.camera(lens), t))
+        self.pub_image.publish(mc.wire(png_image, png, t))
+        self.pub_info.publish(mc.wire(camera_info, self.stage.camera(lens), t))
+
+
+def png_image(png: np.ndarray, t: float) -> CompressedImage:
+    """The 4th flash's frame as sensor_msgs/CompressedImage (PNG, 8-bit mono), in the camera frame."""
+    return mc.new_message(CompressedImage, header=mc.header(t, "camera"), format="mono8; png compressed",
+                          data=np.asarray(png, dtype=np.uint8).reshape(-1))
 
 
 def camera_info(cam: Camera, t: float) -> CameraInfo:
     """Pinhole intrinsics in pixels (the optical frame convention of CameraInfo: x right, y down)."""
     fx, fy = cam.focal_m / cam.pitch_x_m, cam.focal_m / cam.pitch_y_m
-    info = CameraInfo(header=mc.header(t, "camera"), width=cam.width_px, height=cam.height_px,
-                      distortion_model="plumb_bob")
-    info.d = [0.0] * 5
-    info.k = [fx, 0.0, cam.cx, 0.0, fy, cam.cy, 0.0, 0.0, 1.0]
-    info.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
-    info.p = [fx, 0.0, cam.cx, 0.0, 0.0, fy, cam.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
-    return info
+    return mc.new_message(
+        CameraInfo, header=mc.header(t, "camera"), height=cam.height_px, width=cam.width_px,
+        distortion_model="plumb_bob", d=[0.0] * 5, k=[fx, 0.0, cam.cx, 0.0, fy, cam.cy, 0.0, 0.0, 1.0],
+        r=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        p=[fx, 0.0, cam.cx, 0.0, 0.0, fy, cam.cy, 0.0, 0.0, 0.0, 1.0, 0.0], binning_x=0, binning_y=0,
+        roi=mc.new_message(RegionOfInterest, x_offset=0, y_offset=0, height=0, width=0, do_rectify=False))
 
 
 def main(argv: list[str] | None = None) -> int:
