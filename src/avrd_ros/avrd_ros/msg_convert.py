@@ -44,19 +44,27 @@ _FIELDS: dict[type, tuple[tuple[str, ...], frozenset[str]]] = {}  # names, their
 _LIGHT = threading.local()  # .on, set by wire() in its thread: _new builds rosbags' message dataclasses
 
 
+_LIGHT_CLASSES: dict[type, tuple[type, tuple[tuple[str, np.dtype], ...]]] = {}
+
+
 def _new(cls, **fields):
     """``cls(**fields)`` when ``fields`` names every field of the message, without the generated constructor's
     default values for the fields it is given (see the module docstring); any other call is the constructor's.
     Inside :func:`wire`, rosbags' dataclass of ``cls``'s type (:func:`avrd_ros.cdr.message_class`) with those
     fields, the numeric arrays as numpy arrays of their type; there every field must be given (rosbags' classes
-    have no defaults)."""
+    have no defaults). The light path comes first and is one dict lookup: a cycle builds ~150 messages."""
+    if getattr(_LIGHT, "on", False):
+        light = _LIGHT_CLASSES.get(cls)
+        if light is None:
+            light = _LIGHT_CLASSES[cls] = (cdr.message_class(cls), cdr.array_fields(cls))
+        for k, dtype in light[1]:
+            fields[k] = np.asarray(fields[k], dtype=dtype)
+        return light[0](**fields)
     known = _FIELDS.get(cls)
     if known is None:
         names = tuple(cls.get_fields_and_field_types())
         known = _FIELDS[cls] = (names, frozenset(names))
     names, every = known
-    if getattr(_LIGHT, "on", False):
-        return _light(cls, fields)
     if fields.keys() != every:
         return cls(**fields)
     msg = cls.__new__(cls)
@@ -69,18 +77,6 @@ def _new(cls, **fields):
 new_message = _new
 """For the shell's other message builders (avrd_sim.viz): a message with every field given, built as the generated
 class or, inside :func:`wire`, as rosbags' dataclass."""
-
-_LIGHT_CLASSES: dict[type, tuple[type, tuple[tuple[str, np.dtype], ...]]] = {}
-
-
-def _light(cls, fields: dict[str, Any]):
-    known = _LIGHT_CLASSES.get(cls)
-    if known is None:
-        known = _LIGHT_CLASSES[cls] = (cdr.message_class(cls), cdr.array_fields(cls))
-    light, arrays = known
-    for k, dtype in arrays:
-        fields[k] = np.asarray(fields[k], dtype=dtype)
-    return light(**fields)
 
 
 WIRE_SPENT = [0.0, 0]
