@@ -1,6 +1,6 @@
-"""The sim's markers and transforms and the vision node's image and camera info are published through ``mc.wire``
-(rosbags' dataclasses, serialised by rosbags): the same message as the generated classes give, byte for byte once
-rclpy's uninitialised padding is zeroed (avrd_ros.taps._serialised)."""
+"""The sim's markers, transforms and auxiliary sensors and the vision node's image and camera info are published
+through ``mc.wire`` (rosbags' dataclasses, serialised by rosbags): the same message as the generated classes give,
+byte for byte once rclpy's uninitialised padding is zeroed (avrd_ros.taps.serialised)."""
 from __future__ import annotations
 
 import numpy as np
@@ -11,7 +11,9 @@ pytestmark = pytest.mark.ros
 
 def _cases():
     from avrd_common import geometry as geo
+    from avrd_common.sensor_types import RangeDirection, VelocityIncrement
     from avrd_sim import viz
+    from avrd_sim.node import accel_to_msg, rf_to_msg
     from avrd_vision.config import VisionConfig
     from avrd_vision.core.camera import make_camera
     from avrd_vision.node import camera_info, png_image
@@ -25,24 +27,27 @@ def _cases():
         (viz.transform, (1.25, "primary", "chase", (1.0, -2.0, 3.5), (0.1, 0.2, -0.3, 0.927))),
         (png_image, (np.arange(40, dtype=np.uint8).reshape(-1, 1), 4.5)),
         (camera_info, (make_camera(VisionConfig(), "short"), 4.5)),
+        (rf_to_msg, (RangeDirection(7, 8.6, True, 41.25, np.array([0.6, 0.0, 0.8]), 0.5, 1e-3, ""),)),
+        (accel_to_msg, (VelocityIncrement(7, 8.6, False, 7.4, np.array([0.1, 0.2, 0.3]), np.array([1.0, -2.0, 0.5]),
+                                          np.arange(36, dtype=float).reshape(6, 6)),)),
     ]
     return cases
 
 
 def test_every_builder_gives_the_same_message_inside_and_outside_wire():
     from avrd_ros import msg_convert as mc
-    from avrd_ros.taps import _serialised
+    from avrd_ros.taps import serialised
 
     for build, args in _cases():
         generated = build(*args)  # outside wire: the generated (rclpy) classes
         assert not hasattr(generated, "__msgtype__"), build.__name__
-        assert mc.wire(build, *args) == _serialised(generated), build.__name__
+        assert mc.wire(build, *args) == serialised(generated), build.__name__
 
 
 def test_the_re_stamped_aid_marker_is_the_one_built_afresh():
     from avrd_common import geometry as geo
     from avrd_ros import msg_convert as mc
-    from avrd_ros.taps import _serialised
+    from avrd_ros.taps import serialised
     from avrd_sim import viz
 
     lamps = [np.asarray(geo.Geometry().lamps, dtype=float)]
@@ -50,4 +55,4 @@ def test_the_re_stamped_aid_marker_is_the_one_built_afresh():
     for aid, valid, t in ((0, True, 1.0), (0, False, 2.25), (0, True, 3.5), (4, True, 4.0)):
         fresh = mc.wire(viz.aid_in_use_marker, lamps, aid, valid, t)
         assert mc.wire(light, aid, valid, t) == fresh
-        assert _serialised(generated(aid, valid, t)) == fresh
+        assert serialised(generated(aid, valid, t)) == fresh

@@ -79,6 +79,14 @@ class Recorder(Node):
         self.final_status_seen = False
         self.status_wall: tuple[float | None, float | None] = (None, None)  # first, last RunStatus (wall)
         self._conn = {}
+        try:
+            self._connect()
+        except BaseException:
+            taps.remove(self.context, self.write)  # a tap left behind would keep this recorder and its context alive
+            raise
+
+    def _connect(self) -> None:
+        """Each topic's bag connection and its DDS subscription or tap; /tf, /tf_static; the tee."""
         for topic in tp.GRAPH:
             self._conn[topic.name] = self.writer.add_connection(topic.name, topic.type, typestore=self.store)
             if topic.name in self._tapped:

@@ -367,7 +367,7 @@ def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=Non
 
 def _tapped(local_nodes: list[str]) -> frozenset[str]:
     """The topics the recorder of a single-process run hears through in-process taps (avrd_ros.taps): those whose
-    publisher is one of ``local_nodes``; an ``--external`` node's topics come through DDS. None when the sim is
+    publisher is one of ``local_nodes``; an ``--external`` node's topics come through DDS. Nothing when the sim is
     external: the user's sim counts the recorder among the DDS subscribers of every topic (docs/node-contract.md),
     and only this process's sim knows to count a tap as one."""
     if tp.SIM not in local_nodes:
@@ -444,10 +444,9 @@ def _answers_in(counts: dict[str, int], image_every: int) -> bool:
 
 def _write_status(recorder, result: RunResult) -> None:
     """Put the runner's own verdict in the bag when the sim could not (it died or hung)."""
-    from rclpy.serialization import serialize_message
-
     from avrd_msgs.msg import RunStatus
     from avrd_ros.msg_convert import header
+    from avrd_ros.taps import serialised
 
     t = float(result.sim_time_s or getattr(recorder, "_last_ns", 0) / 1e9)
     if result.sim_time_s is None:
@@ -455,7 +454,7 @@ def _write_status(recorder, result: RunResult) -> None:
     msg = RunStatus(header=header(t), state="aborted", outcome=Outcome.ABORTED.value, sim_time=t,
                     detail=result.detail)
     msg.fuel_used = msg.misalignment_deg = msg.closing_speed = msg.lateral_miss = msg.range = float("nan")
-    recorder.write(tp.RUN_STATUS, serialize_message(msg))
+    recorder.write(tp.RUN_STATUS, serialised(msg))
 
 
 def _mean(xs):

@@ -2,8 +2,8 @@
 
 Why (issue 14 §4): in ``--mode single`` the runner's recorder shares the process with every node. As a DDS
 subscriber of every topic it doubled the graph's deliveries: each publication was delivered to it by Fast DDS (in
-the publisher's call), queued as an executor event and called back in Python — ~1.1 ms a cycle, a third of the
-graph's overhead over the pure cores (measured: README "Targets of the issues"). A tap receives the very bytes the
+the publisher's call), queued as an executor event and called back in Python: the taps took ~0.5 ms a cycle off
+the graph's overhead over the pure cores (README "Targets of the issues"). A tap receives the very bytes the
 publisher hands to rmw, in the same call, as rclcpp's intra-process communication hands a message to a
 subscription in the same process; the publication still goes to DDS for everyone else (a node in another process,
 Foxglove, a user's ``--external`` node).
@@ -11,7 +11,8 @@ Foxglove, a user's ``--external`` node).
 What is tapped is the listener's choice (the recorder: the topics whose publisher runs in its process); a tap
 counts as a subscriber of its topic (:func:`count`), so the sim's graph check (every topic matched before cycle 0)
 sees the recorder whichever way it listens. Taps belong to an rclpy Context (one run's graph): runs in one process,
-one after the other or side by side, never hear each other.
+one after the other or side by side, never hear each other. (:data:`RMW_SPENT`, a timing figure, is per process: it
+describes a run only when the run is alone in its process, as in ``./avrd bench``.)
 """
 from __future__ import annotations
 
@@ -58,7 +59,7 @@ class TappedPublisher:
     """An rclpy publisher whose publications also reach the taps of its context and topic.
 
     ``publish`` takes the serialised message (``avrd_ros.msg_convert.wire``) or a generated one; a generated message
-    is serialised here (:func:`_serialised`) so that DDS and the taps get the same bytes.
+    is serialised here (:func:`serialised`) so that DDS and the taps get the same bytes.
     """
 
     def __init__(self, node, msg_type, topic: str, qos) -> None:
@@ -67,7 +68,7 @@ class TappedPublisher:
         self._taps = _of(node.context)
 
     def publish(self, msg: Any) -> None:
-        data = bytes(msg) if isinstance(msg, (bytes, bytearray)) else _serialised(msg)
+        data = bytes(msg) if isinstance(msg, (bytes, bytearray)) else serialised(msg)
         started = time.perf_counter()
         self.publisher.publish(data)
         RMW_SPENT[0] += time.perf_counter() - started
@@ -78,13 +79,19 @@ class TappedPublisher:
         return self.publisher.get_subscription_count()
 
 
-def _serialised(msg: Any) -> bytes:
+def serialised(msg: Any) -> bytes:
     """A generated message as CDR with its alignment padding zeroed: rclpy's ``serialize_message`` leaves the padding
     as it found the buffer, so the same message could give other bytes each time (and a bag other bytes per run);
     rosbags reads those bytes back and writes them again with zeros (:mod:`avrd_ros.cdr`). For the few generated
-    messages the nodes still publish (markers, the image and its camera info)."""
+    messages still published (none of the nodes' own; a message built elsewhere, the runner's own final status).
+    Counted in ``msg_convert.WIRE_SPENT`` with the messages built for the wire."""
     from rclpy.serialization import serialize_message
 
     from . import cdr
+    from .msg_convert import WIRE_SPENT
 
-    return cdr.encode(cdr.decoder(type(msg))(serialize_message(msg)))
+    started = time.perf_counter()
+    data = cdr.encode(cdr.decoder(type(msg))(serialize_message(msg)))
+    WIRE_SPENT[0] += time.perf_counter() - started
+    WIRE_SPENT[1] += 1
+    return data

@@ -63,17 +63,16 @@ PACE_VAR = "AVRD_PACE"
 
 def rf_to_msg(x: RangeDirectionData) -> RangeDirection:
     """The RF aid's sample as its message (avrd_msgs/RangeDirection)."""
-    return RangeDirection(header=mc.header(x.t), cycle=int(x.cycle), valid=bool(x.valid), reason=str(x.reason),
-                          range=float(x.range_m), direction=mc.vec3(x.direction_body),
+    return mc.new_message(RangeDirection, header=mc.header(x.t), cycle=int(x.cycle), valid=bool(x.valid),
+                          reason=str(x.reason), range=float(x.range_m), direction=mc.vec3(x.direction_body),
                           range_sigma=float(x.range_sigma_m), direction_sigma=float(x.direction_sigma_rad))
 
 
 def accel_to_msg(x: VelocityIncrementData) -> VelocityIncrement:
     """The accelerometers' sample as its message (avrd_msgs/VelocityIncrement)."""
-    return VelocityIncrement(header=mc.header(x.t), cycle=int(x.cycle), valid=bool(x.valid),
-                             interval_start=mc.stamp(x.t_start), delta_p=mc.vec3(x.delta_p),
-                             delta_v=mc.vec3(x.delta_v),
-                             covariance=[float(v) for v in np.asarray(x.cov, dtype=float).reshape(36)])
+    return mc.new_message(VelocityIncrement, header=mc.header(x.t), cycle=int(x.cycle), valid=bool(x.valid),
+                          interval_start=mc.stamp(x.t_start), delta_p=mc.vec3(x.delta_p), delta_v=mc.vec3(x.delta_v),
+                          covariance=[float(v) for v in np.asarray(x.cov, dtype=float).reshape(36)])
 
 
 def check_pace(pace: float | None) -> float | None:
@@ -245,9 +244,9 @@ class SimNode(Node):
         assert ci is not None
         fuel = float(out.fuel_used_kg)
         if self.pub_rf is not None and self.stage.rf is not None:  # before the truth: they gate the same cycle
-            self.pub_rf.publish(rf_to_msg(self.stage.rf))
+            self.pub_rf.publish(mc.wire(rf_to_msg, self.stage.rf))
         if self.pub_accel is not None and self.stage.accel is not None:
-            self.pub_accel.publish(accel_to_msg(self.stage.accel))
+            self.pub_accel.publish(mc.wire(accel_to_msg, self.stage.accel))
         # published serialised (mc.wire: rosbags' serde): the same messages, without rclpy's field-by-field conversion
         self.pub_cycle.publish(mc.wire(mc.cycle_to_msg, ci, fuel))
         epoch = ci.flashes[3]
