@@ -33,9 +33,10 @@ def test_the_figures_from_the_recorded_messages_are_the_bags(tmp_path):
     assert figures and {k: getattr(r, k) for k in figures} == figures
 
 
-def test_a_single_process_run_records_through_taps_and_says_what_its_messages_cost(tmp_path):
-    """The recorder hears the nodes in its process through taps (no DDS subscription of its own), the bag still has
-    every message, and the run reports the time its messages took inside the callbacks."""
+def test_a_single_process_run_delivers_in_process_and_says_what_its_messages_cost(tmp_path, monkeypatch):
+    """The recorder hears the nodes in its process through taps and the nodes one another through in-process
+    subscriptions (no DDS between them), the bag still has every message, the run is the one every message through
+    DDS gives (``AVRD_INTRA_PROCESS=0``), and it reports the time its messages took inside the callbacks."""
     from avrd_bringup import runner, scenario
     from avrd_bringup.bagread import read_bag
     from avrd_common import topics as tp
@@ -49,3 +50,9 @@ def test_a_single_process_run_records_through_taps_and_says_what_its_messages_co
     msgs = r.messaging_per_cycle_ms
     assert set(msgs) == {"build_serialise", "publish", "record"} and all(v > 0 for v in msgs.values())
     assert sum(msgs.values()) < sum(r.busy_per_cycle_ms_by_stage.values()), "inside the node callbacks"
+    monkeypatch.setenv("AVRD_INTRA_PROCESS", "0")
+    dds = runner.run(sc, mode="single", bag_dir=tmp_path / "dds")
+    assert (dds.outcome, dds.cycles, dds.fuel_used_kg, dds.sim_time_s) == (r.outcome, r.cycles, r.fuel_used_kg,
+                                                                            r.sim_time_s)
+    track = [[m.position.x, m.position.y, m.position.z] for _, m in bag[tp.CHASE_TRUTH]]
+    assert track == [[m.position.x, m.position.y, m.position.z] for _, m in read_bag(tmp_path / "dds")[tp.CHASE_TRUTH]]

@@ -1,6 +1,6 @@
 """The sim's markers, transforms and auxiliary sensors and the vision node's image and camera info are published
 through ``mc.wire`` (rosbags' dataclasses, serialised by rosbags): the same message as the generated classes give,
-byte for byte once rclpy's uninitialised padding is zeroed (avrd_ros.taps.serialised)."""
+byte for byte once rclpy's uninitialised padding is zeroed (avrd_ros.intra_process.serialised)."""
 from __future__ import annotations
 
 import numpy as np
@@ -36,7 +36,7 @@ def _cases():
 
 def test_every_builder_gives_the_same_message_inside_and_outside_wire():
     from avrd_ros import msg_convert as mc
-    from avrd_ros.taps import serialised
+    from avrd_ros.intra_process import serialised
 
     for build, args in _cases():
         generated = build(*args)  # outside wire: the generated (rclpy) classes
@@ -47,7 +47,7 @@ def test_every_builder_gives_the_same_message_inside_and_outside_wire():
 def test_the_re_stamped_aid_marker_is_the_one_built_afresh():
     from avrd_common import geometry as geo
     from avrd_ros import msg_convert as mc
-    from avrd_ros.taps import serialised
+    from avrd_ros.intra_process import serialised
     from avrd_sim import viz
 
     lamps = [np.asarray(geo.Geometry().lamps, dtype=float)]

@@ -28,7 +28,7 @@ from rclpy.qos import QoSProfile
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from avrd_common import topics as tp
-from avrd_ros import cdr, taps
+from avrd_ros import cdr, intra_process
 from avrd_ros.node_base import LOCKSTEP_QOS
 
 from .tfpack import run_status_state, transform_stamped_to_tf_message
@@ -54,15 +54,15 @@ def _import_type(name: str):
 class Recorder(Node):
     """Subscribes (raw) to every topic in avrd_common.topics.GRAPH and writes each message as it arrives; the
     ``tapped`` topics it hears through in-process taps instead (``--mode single``: their publishers share its
-    process; avrd_ros.taps), the very bytes handed to rmw, in the publisher's call."""
+    process; avrd_ros.intra_process), the very bytes handed to rmw, in the publisher's call."""
 
     def __init__(self, bag_dir: pathlib.Path, context=None, node_name: str = tp.RECORDER, tee=None,
                  keep: set[str] | frozenset[str] = frozenset(),
                  tapped: set[str] | frozenset[str] = frozenset()) -> None:
         super().__init__(node_name, context=context)
         self._tapped = frozenset(tapped)
-        """Topics heard through in-process taps (avrd_ros.taps: their publishers run in this process) instead of a
-        DDS subscription; every other topic of the graph is subscribed to."""
+        """Topics heard through in-process taps (avrd_ros.intra_process: their publishers run in this process)
+        instead of a DDS subscription; every other topic of the graph is subscribed to."""
         self._tee = tee
         self._keep = frozenset(keep)
         self.kept: dict[str, list[tuple[int, bytes]]] = {t: [] for t in self._keep}
@@ -82,7 +82,7 @@ class Recorder(Node):
         try:
             self._connect()
         except BaseException:
-            taps.remove(self.context, self.write)  # a tap left behind would keep this recorder and its context alive
+            intra_process.remove(self.context, self.write)  # a tap left behind would keep this recorder alive
             raise
 
     def _connect(self) -> None:
@@ -90,7 +90,7 @@ class Recorder(Node):
         for topic in tp.GRAPH:
             self._conn[topic.name] = self.writer.add_connection(topic.name, topic.type, typestore=self.store)
             if topic.name in self._tapped:
-                taps.add(self.context, topic.name, self.write)
+                intra_process.add(self.context, topic.name, self.write)
                 continue
             qos = LOCKSTEP_QOS if topic.name != tp.CLOCK else QoSProfile(depth=50)
             self.create_subscription(_import_type(topic.type), topic.name, self._make_cb(topic.name), qos, raw=True)
@@ -188,5 +188,5 @@ class Recorder(Node):
         with self._lock:
             if not self._closed:
                 self._closed = True
-                taps.remove(self.context, self.write)
+                intra_process.remove(self.context, self.write)
                 self.writer.close()

@@ -27,10 +27,13 @@ has, docs/node-contract.md), then runs the lockstep; a slot that never joins or 
 runner watches the run through the recorder (the final RunStatus, or silence past the timeouts), as it does for
 ``--mode multi``.
 
-The recorder of a single-process run hears the nodes of its process through in-process taps (avrd_ros.taps: the
-bytes each publisher hands to rmw, in its publish call) rather than as a DDS subscriber of every topic, which
-doubled the graph's deliveries (~0.5 ms a cycle; issue 14 §4); the topics of an ``--external`` node come through
-DDS, and with an external sim nothing is tapped. ``--mode multi`` records everything through DDS.
+In a single-process run, what the nodes of the process publish reaches the others in-process
+(avrd_ros.intra_process, as rclcpp's intra-process communication does for composed nodes; issue 14 §4): the
+recorder through taps (the bytes each publisher hands to rmw, in its publish call), the nodes' inputs through
+in-process subscriptions that the spin loop below drains, instead of Fast DDS delivering each message to each reader
+and the executor calling back per message (together ~1 ms a cycle). Publications still go to rmw for other
+processes; the topics of an ``--external`` node come through DDS, and with an external sim (which counts DDS
+subscribers) everything does, as in ``--mode multi``. ``AVRD_INTRA_PROCESS=0``: everything through DDS.
 
 Live (``live``, ``pace``): the recorder tees every message to a :class:`avrd_bringup.live.LiveServer`, and the
 sim delays its next cycle in wall time to ``pace`` times real time (``SimNode``); neither touches a stage.
@@ -314,13 +317,16 @@ def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=Non
     recorder = sim = None
     result = _aborted("the graph did not start")
     executor = make_executor(ctx)
+    from avrd_ros import intra_process
+    from avrd_ros.intra_process import RMW_SPENT
     from avrd_ros.msg_convert import WIRE_SPENT
-    from avrd_ros.taps import RMW_SPENT
 
     wire_before, rmw_before = WIRE_SPENT[0], RMW_SPENT[0]
     try:
         local = [name for name in Wiring.of(sc).nodes() if name not in external]
-        recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded), tapped=_tapped(local))
+        in_process = _in_process_topics(local)
+        intra_process.deliver_in_process(ctx, in_process)  # before the nodes subscribe
+        recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded), tapped=in_process)
         executor.add_node(recorder)
         for name in local:
             node = _make_node(name, sc, ctx, pace)
@@ -333,7 +339,8 @@ def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=Non
                 result = _watch_recorder(executor, recorder, sc, on_status, {})
             else:
                 while not sim.done:
-                    executor.spin_once(timeout_sec=0.05)
+                    executor.spin_once(timeout_sec=0.0 if intra_process.pending(ctx) else 0.05)
+                    intra_process.drain(ctx)
                     _check_interrupt()
                     if on_status and sim.cycle != last_cycle:
                         last_cycle = sim.cycle
@@ -365,12 +372,14 @@ def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=Non
     return result
 
 
-def _tapped(local_nodes: list[str]) -> frozenset[str]:
-    """The topics the recorder of a single-process run hears through in-process taps (avrd_ros.taps): those whose
-    publisher is one of ``local_nodes``; an ``--external`` node's topics come through DDS. Nothing when the sim is
-    external: the user's sim counts the recorder among the DDS subscribers of every topic (docs/node-contract.md),
-    and only this process's sim knows to count a tap as one."""
-    if tp.SIM not in local_nodes:
+def _in_process_topics(local_nodes: list[str]) -> frozenset[str]:
+    """The topics a single-process run delivers in-process (avrd_ros.intra_process): those whose publisher is one of
+    ``local_nodes``; an ``--external`` node's topics come through DDS. Nothing when the sim is external (the user's
+    sim counts the DDS subscribers of every topic, docs/node-contract.md, and only this process's sim knows to count
+    an in-process one) or with ``AVRD_INTRA_PROCESS=0``."""
+    from avrd_ros import intra_process
+
+    if tp.SIM not in local_nodes or not intra_process.enabled():
         return frozenset()
     return frozenset(t.name for t in tp.GRAPH if t.publisher in local_nodes)
 
@@ -421,8 +430,11 @@ def _drain(executor, recorder, timeout: float, quiet: float = 0.25, settled: flo
     the image and camera info of an image cycle); a node that never sends them only costs the full ``quiet``."""
     end = time.monotonic() + timeout
     last_total, last_change = -1, time.monotonic()
+    from avrd_ros import intra_process
+
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.01 if settled is not None else 0.02)
+        intra_process.drain(recorder.context)  # the last cycle's in-process deliveries (single-process run)
         total = sum(recorder.counts.values())
         now = time.monotonic()
         if total != last_total:
@@ -445,8 +457,8 @@ def _answers_in(counts: dict[str, int], image_every: int) -> bool:
 def _write_status(recorder, result: RunResult) -> None:
     """Put the runner's own verdict in the bag when the sim could not (it died or hung)."""
     from avrd_msgs.msg import RunStatus
+    from avrd_ros.intra_process import serialised
     from avrd_ros.msg_convert import header
-    from avrd_ros.taps import serialised
 
     t = float(result.sim_time_s or getattr(recorder, "_last_ns", 0) / 1e9)
     if result.sim_time_s is None:

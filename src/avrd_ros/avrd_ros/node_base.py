@@ -51,20 +51,25 @@ def subscribe(node: Node, msg_type, topic: str, callback: Callable[[Any], None],
     """``node.create_subscription`` for a node's input: the message arrives serialised and is decoded by rosbags
     (:func:`avrd_ros.cdr.decoder`: the same field values, without rclpy building every nested default first:
     ~0.2 ms a cycle less for the CycleTruth alone); ``callback`` gets rosbags' message object (the message's
-    attributes; numeric arrays as numpy arrays)."""
+    attributes; numeric arrays as numpy arrays). A topic whose publisher runs in this process
+    (:func:`avrd_ros.intra_process.in_process`) is subscribed to in-process, not through DDS."""
+    from . import intra_process
+
     if not FAST_DECODE:
         return node.create_subscription(msg_type, topic, callback, qos)
     from .cdr import decoder
 
     decode = decoder(msg_type)
+    if intra_process.in_process(node.context, topic):  # its publisher runs in this process (--mode single)
+        return intra_process.subscribe(node.context, topic, lambda raw: callback(decode(raw)))
     return node.create_subscription(msg_type, topic, lambda raw: callback(decode(raw)), qos, raw=True)
 
 
 def advertise(node: Node, msg_type, topic: str, qos=LOCKSTEP_QOS):
-    """``node.create_publisher`` for a node's output, through :class:`avrd_ros.taps.TappedPublisher`: the same
-    rclpy publisher, whose publications also reach the in-process taps of the topic (the runner's recorder in
-    ``--mode single``)."""
-    from .taps import TappedPublisher
+    """``node.create_publisher`` for a node's output, through :class:`avrd_ros.intra_process.TappedPublisher`: the
+    same rclpy publisher, whose publications also reach the in-process listeners of the topic (``--mode single``:
+    the recorder's tap, the other nodes' in-process subscriptions)."""
+    from .intra_process import TappedPublisher
 
     return TappedPublisher(node, msg_type, topic, qos)
 

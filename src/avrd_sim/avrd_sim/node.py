@@ -49,8 +49,8 @@ from avrd_msgs.msg import (
     ThrusterCommand,
     VelocityIncrement,
 )
+from avrd_ros import intra_process
 from avrd_ros import msg_convert as mc
-from avrd_ros import taps
 from avrd_ros.node_base import LOCKSTEP_QOS, advertise, node_options, run_standalone, section, subscribe
 
 from . import viz
@@ -165,12 +165,12 @@ class SimNode(Node):
         return scene
 
     def _graph_missing(self) -> list[str]:
-        """The topics not yet matched as the wiring expects; an in-process tap (the runner's recorder in
-        ``--mode single``: avrd_ros.taps) counts as a subscriber."""
+        """The topics not yet matched as the wiring expects; an in-process listener (``--mode single``: the recorder's
+        tap, the other nodes' in-process subscriptions; avrd_ros.intra_process) counts as a subscriber."""
         missing = []
         for topic, (pubs, subs) in self.wiring.expected_graph().items():
             n_pub = self.count_publishers(topic)
-            n_sub = self.count_subscribers(topic) + taps.count(self.context, topic)
+            n_sub = self.count_subscribers(topic) + intra_process.count(self.context, topic)
             if n_pub < pubs:
                 missing.append(f"{topic} (no publisher: {tp.BY_NAME[topic].publisher})")
             elif n_sub < subs:

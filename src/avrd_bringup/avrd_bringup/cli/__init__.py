@@ -35,3 +35,23 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:  # before or after a run (a run itself stops cleanly on Ctrl-C): no traceback
         print("\navrd: interrupted", file=sys.stderr)
         return 1
+    except ImportError as exc:
+        if not _interrupted(exc):
+            raise
+        # Ctrl-C (or SIGTERM/SIGHUP) while a compiled module was initialising: pybind11 and numpy turn the
+        # KeyboardInterrupt into "ImportError: initialization failed" (soak, run 7 of a test soak: SIGINT during
+        # scipy's import); it is the same interruption, before the run started
+        print("\navrd: interrupted", file=sys.stderr)
+        return 1
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether a KeyboardInterrupt is among ``exc``'s causes (``raise ... from`` or raised while handling one)."""
+    seen: set[int] = set()
+    cur: BaseException | None = exc
+    while cur is not None and id(cur) not in seen:
+        if isinstance(cur, KeyboardInterrupt):
+            return True
+        seen.add(id(cur))
+        cur = cur.__cause__ or cur.__context__
+    return False

@@ -1,4 +1,5 @@
-"""avrd_ros.taps: a listener in the publisher's process hears the very bytes DDS delivers, per context and topic."""
+"""avrd_ros.intra_process: in the publisher's process, a tap hears the very bytes DDS delivers, an in-process
+subscription gets them at the next drain, per context and topic."""
 from __future__ import annotations
 
 import time
@@ -50,8 +51,8 @@ def test_a_tap_hears_the_bytes_a_dds_subscriber_gets_and_only_of_its_context_and
     from rosgraph_msgs.msg import Clock
 
     from avrd_common import topics as tp
+    from avrd_ros import intra_process as taps
     from avrd_ros import msg_convert as mc
-    from avrd_ros import taps
     from avrd_ros.node_base import advertise
 
     (ctx, node, executor), (other_ctx, other_node, _) = graph
@@ -74,7 +75,8 @@ def test_a_generated_message_reaches_a_tap_as_the_same_bytes_every_time_and_a_re
     from visualization_msgs.msg import Marker
 
     from avrd_common import topics as tp
-    from avrd_ros import cdr, taps
+    from avrd_ros import cdr
+    from avrd_ros import intra_process as taps
     from avrd_ros.node_base import advertise
     from avrd_sim import viz
 
@@ -97,3 +99,54 @@ def test_a_generated_message_reaches_a_tap_as_the_same_bytes_every_time_and_a_re
     assert taps.count(ctx, tp.AID_MARKER) == 0
     pub.publish(viz.aid_in_use_marker(lamps, 0, False, 5.0))
     assert len(heard) == 3
+
+
+def test_an_in_process_subscription_gets_each_publication_at_the_next_drain_in_order_nested_ones_too(graph):
+    from rosgraph_msgs.msg import Clock
+
+    from avrd_common import topics as tp
+    from avrd_ros import intra_process
+    from avrd_ros import msg_convert as mc
+    from avrd_ros.node_base import advertise, subscribe
+
+    (ctx, node, _executor), (other_ctx, other_node, _) = graph
+    intra_process.deliver_in_process(ctx, {tp.CLOCK, tp.RUN_STATUS})
+    assert intra_process.in_process(ctx, tp.CLOCK) and not intra_process.in_process(ctx, tp.MEASUREMENT)
+    assert not intra_process.in_process(other_ctx, tp.CLOCK), "another run's graph is its own"
+    got: list[tuple[str, int]] = []
+    relay = advertise(node, Clock, tp.RUN_STATUS)  # any topic: the relay republishes what it gets
+    subscribe(node, Clock, tp.CLOCK, lambda m: (got.append(("clock", m.clock.sec)),
+                                                relay.publish(mc.wire(mc.clock_to_msg, m.clock.sec + 100.0))))
+    subscribe(node, Clock, tp.RUN_STATUS, lambda m: got.append(("relay", m.clock.sec)))
+    assert node.count_subscribers(tp.CLOCK) == 0, "no DDS subscription"
+    assert intra_process.count(ctx, tp.CLOCK) == 1 and intra_process.count(other_ctx, tp.CLOCK) == 0
+    pub = advertise(node, Clock, tp.CLOCK)
+    other_pub = advertise(other_node, Clock, tp.CLOCK)
+    for t in (1.0, 2.0):
+        pub.publish(mc.wire(mc.clock_to_msg, t))
+    other_pub.publish(mc.wire(mc.clock_to_msg, 9.0))
+    assert got == [] and intra_process.pending(ctx) and not intra_process.pending(other_ctx)
+    assert intra_process.drain(ctx) == 4  # two clocks, then the two relays they published meanwhile
+    assert got == [("clock", 1), ("clock", 2), ("relay", 101), ("relay", 102)]
+    assert not intra_process.pending(ctx) and intra_process.drain(ctx) == 0
+
+
+def test_a_drain_gives_control_back_within_its_budget_when_deliveries_beget_deliveries(graph):
+    """In one process the whole lockstep is in-process deliveries: a drain must not run the docking in one call."""
+    import time
+
+    from rosgraph_msgs.msg import Clock
+
+    from avrd_common import topics as tp
+    from avrd_ros import intra_process
+    from avrd_ros import msg_convert as mc
+    from avrd_ros.node_base import advertise, subscribe
+
+    ctx, node, _executor = graph[0]
+    intra_process.deliver_in_process(ctx, {tp.CLOCK})
+    pub = advertise(node, Clock, tp.CLOCK)
+    subscribe(node, Clock, tp.CLOCK, lambda m: pub.publish(mc.wire(mc.clock_to_msg, m.clock.sec + 1.0)))
+    pub.publish(mc.wire(mc.clock_to_msg, 0.0))
+    t0 = time.perf_counter()
+    n = intra_process.drain(ctx, budget_s=0.02)
+    assert time.perf_counter() - t0 < 0.5 and n > 1 and intra_process.pending(ctx)

@@ -1,0 +1,176 @@
+"""Intra-process delivery: in one process, a publication reaches the listeners of that process without DDS.
+
+Why (issue 14 §4): in ``--mode single`` every node and the runner's recorder share one process, and Fast DDS
+delivered each publication to each of them (in the publisher's call), queued an executor event per reader and
+called back into Python: ~1 ms a cycle of the graph's overhead over the pure cores. rclcpp has intra-process
+communication for nodes composed in one process; rclpy has not, so this module does the same for AVRD's nodes:
+
+* **taps** (:func:`add`): a listener that hears the very bytes the publisher hands to rmw, in the publisher's call:
+  the recorder, which must see every message as it is published;
+* **in-process subscriptions** (:func:`subscribe`): a node's input whose publisher runs in the same process
+  (:func:`deliver_in_process` names those topics, the runner does it before it creates the nodes): the bytes are
+  queued at publication and handed to the subscription's callback when the process's spin loop calls
+  :func:`drain` (never inside the publisher's call: a cycle's chain of answers would nest without end). Cycle
+  gating makes the order of deliveries irrelevant, and the run is the DDS-delivered run bit for bit (goldens).
+
+A publication still goes to rmw as well, for every subscriber outside the process (a node in another process,
+Foxglove, a user's ``--external`` node). A tap or an in-process subscription counts as a subscriber of its topic
+(:func:`count`), so the sim's graph check (every topic matched before cycle 0) sees the graph whichever way its
+parts listen; an outside process cannot see them (``ros2 topic info`` lists DDS endpoints only), so the runner
+uses none of this when the sim is external (docs/node-contract.md). Everything belongs to an rclpy Context (one
+run's graph): runs in one process, one after the other or side by side, never hear each other. (:data:`RMW_SPENT`,
+a timing figure, is per process: it describes a run only when the run is alone in its process, as in
+``./avrd bench``.) ``AVRD_INTRA_PROCESS=0`` in the environment turns it all off (every message through DDS).
+"""
+from __future__ import annotations
+
+import os
+import time
+import weakref
+from collections import deque
+from collections.abc import Callable, Iterable
+from typing import Any
+
+Tap = Callable[[str, bytes], None]
+"""``tap(topic, cdr_bytes)``: called in the publisher's thread, inside its ``publish``."""
+
+RMW_SPENT = [0.0]
+"""Wall time (s) in rclpy's ``publish`` (rmw, and Fast DDS's delivery to the readers in this process) since the
+process started: ``./avrd bench`` reads what a run adds (``RunResult.messaging_per_cycle_ms``)."""
+
+
+def enabled() -> bool:
+    """False when ``AVRD_INTRA_PROCESS=0``: every message through DDS, for comparison."""
+    return os.environ.get("AVRD_INTRA_PROCESS", "1") != "0"
+
+
+class _Graph:
+    """One context's in-process listeners and the deliveries waiting for :func:`drain`."""
+
+    def __init__(self) -> None:
+        self.taps: dict[str, list[Tap]] = {}
+        self.local_topics: frozenset[str] = frozenset()
+        self.subscribers: dict[str, list[Callable[[bytes], None]]] = {}
+        self.queue: deque[tuple[Callable[[bytes], None], bytes]] = deque()
+
+
+_GRAPHS: weakref.WeakKeyDictionary[Any, _Graph] = weakref.WeakKeyDictionary()
+
+
+def _of(context) -> _Graph:
+    graph = _GRAPHS.get(context)
+    if graph is None:
+        graph = _GRAPHS[context] = _Graph()
+    return graph
+
+
+def add(context, topic: str, tap: Tap) -> None:
+    """Have ``tap`` hear every publication on ``topic`` by a :class:`TappedPublisher` of ``context``."""
+    _of(context).taps.setdefault(topic, []).append(tap)
+
+
+def remove(context, tap: Tap) -> None:
+    """Stop ``tap`` hearing anything of ``context`` (no error if it was not added)."""
+    for fns in _of(context).taps.values():
+        while tap in fns:
+            fns.remove(tap)
+
+
+def deliver_in_process(context, topics: Iterable[str]) -> None:
+    """Declare the topics whose publishers run in this process: a node of ``context`` created afterwards subscribes
+    to them in-process (:func:`in_process`), not through DDS."""
+    _of(context).local_topics = frozenset(topics)
+
+
+def in_process(context, topic: str) -> bool:
+    """Whether a subscription to ``topic`` in ``context`` is served in-process."""
+    return topic in _of(context).local_topics
+
+
+def subscribe(context, topic: str, callback: Callable[[bytes], None]) -> None:
+    """An in-process subscription: ``callback(cdr_bytes)`` for every publication on ``topic`` in ``context``, at the
+    next :func:`drain`."""
+    _of(context).subscribers.setdefault(topic, []).append(callback)
+
+
+def count(context, topic: str) -> int:
+    """How many taps and in-process subscriptions hear ``topic`` in ``context`` (each one a subscriber, for a graph
+    check)."""
+    graph = _of(context)
+    return len(graph.taps.get(topic, ())) + len(graph.subscribers.get(topic, ()))
+
+
+def pending(context) -> bool:
+    """Whether deliveries wait for :func:`drain`."""
+    graph = _GRAPHS.get(context)
+    return bool(graph is not None and graph.queue)
+
+
+DRAIN_BUDGET_S = 0.01
+"""How long one :func:`drain` may deliver: in one process every answer of the lockstep is an in-process delivery, so
+an unbounded drain would run the whole docking inside one call; the spin loop gets control back this often (its
+signal checks, progress, the executor's timers)."""
+
+
+def drain(context, budget_s: float = DRAIN_BUDGET_S) -> int:
+    """Hand waiting publications to their in-process subscriptions, in publication order, including those the
+    callbacks publish meanwhile, until none waits or ``budget_s`` of wall time has gone; returns how many. A
+    callback's exception propagates (the run stops with it, as from the executor)."""
+    graph = _GRAPHS.get(context)
+    if graph is None:
+        return 0
+    queue, n = graph.queue, 0
+    deadline = time.perf_counter() + budget_s
+    while queue:
+        callback, data = queue.popleft()
+        n += 1
+        callback(data)
+        if time.perf_counter() > deadline:
+            break
+    return n
+
+
+class TappedPublisher:
+    """An rclpy publisher whose publications also reach the taps and in-process subscriptions of its context and
+    topic.
+
+    ``publish`` takes the serialised message (``avrd_ros.msg_convert.wire``) or a generated one; a generated message
+    is serialised here (:func:`serialised`) so that DDS and the in-process listeners get the same bytes.
+    """
+
+    def __init__(self, node, msg_type, topic: str, qos) -> None:
+        self.topic = topic
+        self.publisher = node.create_publisher(msg_type, topic, qos)
+        self._graph = _of(node.context)
+
+    def publish(self, msg: Any) -> None:
+        data = bytes(msg) if isinstance(msg, (bytes, bytearray)) else serialised(msg)
+        started = time.perf_counter()
+        self.publisher.publish(data)
+        RMW_SPENT[0] += time.perf_counter() - started
+        graph = self._graph
+        for tap in graph.taps.get(self.topic, ()):
+            tap(self.topic, data)
+        for callback in graph.subscribers.get(self.topic, ()):
+            graph.queue.append((callback, data))
+
+    def get_subscription_count(self) -> int:
+        return self.publisher.get_subscription_count()
+
+
+def serialised(msg: Any) -> bytes:
+    """A generated message as CDR with its alignment padding zeroed: rclpy's ``serialize_message`` leaves the padding
+    as it found the buffer, so the same message could give other bytes each time (and a bag other bytes per run);
+    rosbags reads those bytes back and writes them again with zeros (:mod:`avrd_ros.cdr`). For the few generated
+    messages still published (none of the nodes' own; a message built elsewhere, the runner's own final status).
+    Counted in ``msg_convert.WIRE_SPENT`` with the messages built for the wire."""
+    from rclpy.serialization import serialize_message
+
+    from . import cdr
+    from .msg_convert import WIRE_SPENT
+
+    started = time.perf_counter()
+    data = cdr.encode(cdr.decoder(type(msg))(serialize_message(msg)))
+    WIRE_SPENT[0] += time.perf_counter() - started
+    WIRE_SPENT[1] += 1
+    return data
