@@ -79,6 +79,7 @@ def measure(scenario, repeats: int = 3) -> dict[str, Any]:
                 out[mode]["busy_per_cycle_ms_by_node"] = r.busy_per_cycle_ms_by_stage
             if r.messaging_per_cycle_ms:
                 out[mode]["messaging_per_cycle_ms"] = r.messaging_per_cycle_ms
+        out["intra_process_ab"] = intra_process_ab(scenario, tmp)
     out["node_imports"] = node_import_times()
     from .campaign import throughput
     from .campaign.plan import DEFAULT_ENGINE
@@ -90,6 +91,33 @@ def measure(scenario, repeats: int = 3) -> dict[str, Any]:
     head = headline(out)
     targets, bounds = judge(head, out)
     return {**head, "targets": targets, "bounded_by": bounds, **out}
+
+
+def intra_process_ab(scenario, tmp: str, pairs: int = 3) -> dict[str, Any]:
+    """The one-process graph with every message through DDS (``AVRD_INTRA_PROCESS=0``) against intra-process
+    delivery (avrd_ros.intra_process), runs interleaved in pairs so that the machine's drift hits both alike: the
+    median loop time (s) of each and their ratio."""
+    import os
+    import statistics
+
+    from . import runner
+
+    loops: dict[str, list[float]] = {"dds": [], "in_process": []}
+    saved = os.environ.get("AVRD_INTRA_PROCESS")
+    try:
+        for i in range(pairs):
+            for key, flag in (("dds", "0"), ("in_process", "1")):
+                os.environ["AVRD_INTRA_PROCESS"] = flag
+                r = runner.run(scenario, mode="single", bag_dir=f"{tmp}/ab-{key}{i}")
+                loops[key].append(r.loop_wall_s or float("nan"))
+    finally:
+        if saved is None:
+            os.environ.pop("AVRD_INTRA_PROCESS", None)
+        else:
+            os.environ["AVRD_INTRA_PROCESS"] = saved
+    dds, ipc = statistics.median(loops["dds"]), statistics.median(loops["in_process"])
+    return {"dds_loop_s": dds, "in_process_loop_s": ipc, "in_process_over_dds": ipc / dds, "pairs": pairs,
+            "loops_s": loops}
 
 
 def node_import_times() -> dict[str, Any]:
@@ -271,6 +299,10 @@ def print_table(m: dict[str, Any]) -> None:
     msgs = m["single"].get("messaging_per_cycle_ms")
     if msgs:
         print("  of which the messages (ms/cycle): " + ", ".join(f"{k} {_f(v)}" for k, v in msgs.items()))
+    ab = m.get("intra_process_ab")
+    if ab:
+        print(f"one process, every message through DDS vs intra-process delivery ({ab['pairs']} interleaved pairs): "
+              f"loop {_f(ab['dds_loop_s'])} vs {_f(ab['in_process_loop_s'])} s, ratio {_f(ab['in_process_over_dds'])}")
     print(f"outside the lockstep loop (start-up, discovery, shutdown): single {m['startup_single_s']} s, "
           f"multi {m['startup_multi_s']} s of {m['multi']['wall_s']:.2f} s")
     imports = m.get("node_imports")
