@@ -9,9 +9,9 @@ pytestmark = pytest.mark.ros
 def test_tf_message_bytes_match_the_reference_serializer(frame, child):
     from avrd_bringup.recorder import avrd_typestore
     from avrd_bringup.tfpack import transform_stamped_to_tf_message
-    from avrd_sim import viz
+    from avrd_ros.msg_convert import transform_to_msg
 
-    msg = viz.transform(12.3456789, frame, child, (1.5, -2.25, 3.125), (0.1, -0.2, 0.3, 0.927))
+    msg = transform_to_msg(12.3456789, frame, child, (1.5, -2.25, 3.125), (0.1, -0.2, 0.3, 0.927))
     from rclpy.serialization import serialize_message
 
     raw = serialize_message(msg)

@@ -12,6 +12,7 @@ pytestmark = pytest.mark.ros
 def _cases():
     from avrd_common import geometry as geo
     from avrd_common.sensor_types import RangeDirection, VelocityIncrement
+    from avrd_ros import msg_convert as mc
     from avrd_sim import viz
     from avrd_sim.node import accel_to_msg, rf_to_msg
     from avrd_vision.config import VisionConfig
@@ -24,7 +25,7 @@ def _cases():
     cases = [
         (viz.scene_markers, (g, 3.25)), (viz.aid_markers, (lamps, 7.0)), (viz.path_marker, (12.5, path, 4)),
         (viz.aid_in_use_marker, (lamps, 1, True, 2.0)), (viz.aid_in_use_marker, (lamps, 9, False, 2.0)),
-        (viz.transform, (1.25, "primary", "chase", (1.0, -2.0, 3.5), (0.1, 0.2, -0.3, 0.927))),
+        (mc.transform_to_msg, (1.25, "primary", "chase", (1.0, -2.0, 3.5), (0.1, 0.2, -0.3, 0.927))),
         (png_image, (np.arange(40, dtype=np.uint8).reshape(-1, 1), 4.5)),
         (camera_info, (make_camera(VisionConfig(), "short"), 4.5)),
         (rf_to_msg, (RangeDirection(7, 8.6, True, 41.25, np.array([0.6, 0.0, 0.8]), 0.5, 1e-3, ""),)),

@@ -428,10 +428,10 @@ def _drain(executor, recorder, timeout: float, quiet: float = 0.25, settled: flo
     ``settled``: a shorter quiet that is enough once every answer of the last cycle that follows the lockstep
     one is in (:func:`_answers_in`: the centroids with the measurement, the guidance status with the command,
     the image and camera info of an image cycle); a node that never sends them only costs the full ``quiet``."""
-    end = time.monotonic() + timeout
-    last_total, last_change = -1, time.monotonic()
     from avrd_ros import intra_process
 
+    end = time.monotonic() + timeout
+    last_total, last_change = -1, time.monotonic()
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=0.01 if settled is not None else 0.02)
         intra_process.drain(recorder.context)  # the last cycle's in-process deliveries (single-process run)

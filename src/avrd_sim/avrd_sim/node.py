@@ -253,10 +253,11 @@ class SimNode(Node):
         self.pub_chase.publish(mc.wire(mc.chase_to_msg, epoch.chase, ci.cycle, fuel))
         self.pub_target.publish(mc.wire(mc.target_to_msg, epoch.target, ci.cycle))
         t = epoch.chase.t
-        self.pub_tf["target"].publish(mc.wire(viz.transform, t, "primary", "target", (0, 0, 0), epoch.target.attitude))
-        self.pub_tf["chase"].publish(mc.wire(viz.transform, t, "primary", "chase", epoch.chase.position,
+        self.pub_tf["target"].publish(mc.wire(mc.transform_to_msg, t, "primary", "target", (0, 0, 0),
+                                              epoch.target.attitude))
+        self.pub_tf["chase"].publish(mc.wire(mc.transform_to_msg, t, "primary", "chase", epoch.chase.position,
                                              epoch.chase.attitude))
-        self.pub_tf["camera"].publish(mc.wire(viz.transform, t, "chase", "camera", self.geometry.camera_offset,
+        self.pub_tf["camera"].publish(mc.wire(mc.transform_to_msg, t, "chase", "camera", self.geometry.camera_offset,
                                               (0, 0, 0, 1)))
         self.path.append(epoch.chase.position.copy())
         if ci.cycle % viz.PATH_EVERY_CYCLES == 0 and len(self.path) > 1:

@@ -6,20 +6,15 @@ import copy
 
 import numpy as np
 from builtin_interfaces.msg import Duration
-from geometry_msgs.msg import Point, Pose, TransformStamped
+from geometry_msgs.msg import Point, Pose
 from sensor_msgs.msg import CompressedImage
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray, MeshFile
 
 from avrd_common import geometry as geo
-from avrd_ros.msg_convert import header, new_message, quat, transform_to_msg, vec3
+from avrd_ros.msg_convert import header, new_message, quat, vec3
 
 Z_TO_X = (0.0, float(np.sin(np.pi / 4)), 0.0, float(np.cos(np.pi / 4)))  # marker cylinders lie along z
-
-
-def transform(t: float, parent: str, child: str, position, attitude) -> TransformStamped:
-    """The transform of ``child`` in ``parent`` (avrd_ros.msg_convert.transform_to_msg)."""
-    return transform_to_msg(t, parent, child, position, attitude)
 
 
 def _point(p) -> Point:
