@@ -109,9 +109,29 @@ def test_decoding_and_encoding_match_rclpy(name):
         assert type(got) is cdr.message_class(cls)
         _same(got, ref, name)  # what rclpy reads, we read
         mine = cdr.encode(got)
+        # rosbags' own two-pass serialisation, byte for byte (encode writes once into a scratch buffer re-zeroed
+        # after each message: these messages come in random sizes, so stale padding would show)
+        assert mine == bytes(cdr.typestore().serialize_cdr(got, cdr.typename(cls), little_endian=True))
         # the same layout (rclpy leaves the alignment padding uninitialised, so compare lengths and contents)
         assert len(mine) == len(raw) and mine[:4] == b"\x00\x01\x00\x00"
         _same(deserialize_message(mine, cls), ref, name, strict=False)  # rclpy reads what we write
+
+
+def test_a_message_larger_than_the_scratch_buffer_is_encoded_by_rosbags_and_the_next_small_one_is_right():
+    """A message that does not fit the scratch buffer is partly written there before the writer fails: it takes
+    rosbags' own path, and the buffer is zeroed again for the next one."""
+    from avrd_ros import cdr
+
+    types = cdr.typestore().types
+    header = types["std_msgs/msg/Header"](stamp=types["builtin_interfaces/msg/Time"](sec=1, nanosec=2),
+                                          frame_id="camera")
+    for n in (10, cdr.SCRATCH_BYTES + 100, 3, 2 * cdr.SCRATCH_BYTES, 0):
+        msg = types["sensor_msgs/msg/CompressedImage"](header=header, format="png",
+                                                       data=np.arange(n, dtype=np.uint8))
+        want = bytes(cdr.typestore().serialize_cdr(msg, msg.__msgtype__, little_endian=True))
+        got = cdr.encode(msg)
+        assert got == want and got.message is msg, n
+        assert not any(cdr._scratch()[4:]), "the scratch buffer is left zeroed (the next message's padding)"
 
 
 def test_big_endian_payloads_decode_the_same():

@@ -150,3 +150,97 @@ def test_a_drain_gives_control_back_within_its_budget_when_deliveries_beget_deli
     t0 = time.perf_counter()
     n = intra_process.drain(ctx, budget_s=0.02)
     assert time.perf_counter() - t0 < 0.5 and n > 1 and intra_process.pending(ctx)
+
+
+def _spin_until(executor, done, timeout=10.0) -> bool:
+    end = time.monotonic() + timeout
+    while not done() and time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+    return done()
+
+
+def test_with_skip_unheard_rmw_gets_a_publication_only_while_a_dds_reader_has_matched_but_the_rmw_always_ones(graph):
+    """rclcpp's rule for an intra-process publisher: nobody outside the process listens, nothing goes to rmw; a
+    reader matching later gets what is published from then on (not the transient-local history), except on the
+    ``rmw_always`` topics; the in-process listeners hear everything either way."""
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+
+    from avrd_common import topics as tp
+    from avrd_ros import intra_process
+    from avrd_ros import msg_convert as mc
+    from avrd_ros.node_base import LOCKSTEP_QOS, advertise
+
+    ctx, node, executor = graph[0]
+    intra_process.deliver_in_process(ctx, {tp.CLOCK, tp.RUN_STATUS}, skip_unheard=True, rmw_always={tp.RUN_STATUS})
+    tapped: list[str] = []
+    intra_process.add(ctx, tp.CLOCK, lambda topic, data: tapped.append(topic))
+    quiet, always = advertise(node, Clock, tp.CLOCK), advertise(node, Clock, tp.RUN_STATUS)
+    quiet.publish(mc.wire(mc.clock_to_msg, 1.0))  # nobody outside hears it: not sent
+    always.publish(mc.wire(mc.clock_to_msg, 1.0))  # sent, and kept for a late reader (transient local)
+    reader = Node("late_reader", context=ctx)
+    got: dict[str, list[int]] = {tp.CLOCK: [], tp.RUN_STATUS: []}
+    for topic in got:
+        reader.create_subscription(Clock, topic, lambda m, topic=topic: got[topic].append(m.clock.sec), LOCKSTEP_QOS)
+    executor.add_node(reader)
+    try:
+        assert _spin_until(executor, lambda: quiet.get_subscription_count() and always.get_subscription_count())
+        quiet.publish(mc.wire(mc.clock_to_msg, 2.0))
+        assert _spin_until(executor, lambda: got[tp.CLOCK] and got[tp.RUN_STATUS])
+        assert got == {tp.CLOCK: [2], tp.RUN_STATUS: [1]}
+        assert tapped == [tp.CLOCK, tp.CLOCK], "the tap heard both"
+    finally:
+        executor.remove_node(reader)
+        reader.destroy_node()
+
+
+def test_a_wired_publication_reaches_an_in_process_subscription_as_its_own_message_plain_bytes_decoded(graph):
+    """``mc.wire``'s bytes carry the message they were encoded from (cdr.Encoded): an in-process subscription gets
+    that object, no decoding; bytes without it are decoded, to an equal message."""
+    from rosgraph_msgs.msg import Clock
+
+    from avrd_common import topics as tp
+    from avrd_ros import cdr, intra_process
+    from avrd_ros import msg_convert as mc
+    from avrd_ros.node_base import advertise, subscribe
+
+    ctx, node, _executor = graph[0]
+    intra_process.deliver_in_process(ctx, {tp.CLOCK})
+    got: list = []
+    subscribe(node, Clock, tp.CLOCK, got.append)
+    pub = advertise(node, Clock, tp.CLOCK)
+    data = mc.wire(mc.clock_to_msg, 3.25)
+    assert type(data) is cdr.Encoded and data.message.clock.nanosec == 250_000_000
+    pub.publish(data)
+    pub.publish(bytes(mc.wire(mc.clock_to_msg, 3.25)))
+    assert intra_process.drain(ctx) == 2
+    assert got[0] is data.message
+    assert got[1] is not data.message and got[1] == data.message
+
+
+def test_sim_time_follows_clock_in_process_when_the_sim_is_in_the_process_else_through_dds(graph):
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+
+    from avrd_common import topics as tp
+    from avrd_ros import intra_process
+    from avrd_ros import msg_convert as mc
+    from avrd_ros.node_base import advertise, node_options
+
+    (ctx, node, _executor), (other_ctx, _other, _) = graph
+    intra_process.deliver_in_process(ctx, {tp.CLOCK})
+    timed = Node("sim_timed", context=ctx, **node_options({}))
+    elsewhere = Node("sim_timed_elsewhere", context=other_ctx, **node_options({}))
+    try:
+        assert timed.count_subscribers(tp.CLOCK) == 1, "rclpy's TimeSource subscribes through DDS"
+        assert intra_process.sim_time_in_process(timed)
+        assert timed.count_subscribers(tp.CLOCK) == 0 and intra_process.count(ctx, tp.CLOCK) == 1
+        advertise(node, Clock, tp.CLOCK).publish(mc.wire(mc.clock_to_msg, 12.5))
+        assert timed.get_clock().now().nanoseconds == 0, "at the next drain, not inside the publish"
+        intra_process.drain(ctx)
+        assert timed.get_clock().now().nanoseconds == 12_500_000_000
+        assert not intra_process.sim_time_in_process(elsewhere), "no in-process /clock there"
+        assert elsewhere.count_subscribers(tp.CLOCK) == 1
+    finally:
+        timed.destroy_node()
+        elsewhere.destroy_node()

@@ -3,9 +3,11 @@
 Prints, for one scenario (nominal by default): the real-time factor (sim s per wall s) of the pure cores
 (no ROS), of the graph in one process and in one process per node — for the whole run and for the
 lockstep loop alone (start-up and shutdown excluded) — the wall time per cycle by stage, and the graph's
-overhead as a ratio to the pure cores. Ratios come from one run each, in the same process, so they compare
-like with like. Also: the pure vision stage's time per cycle split into camera (rendering), centroids and
-interpretation, and campaign throughput (a tiny ``short_oracle`` graph campaign, and a nominal one).
+overhead as a ratio to the pure cores. The runs go in interleaved rounds (pure, one process, one process per
+node), all in this process, and a graph's ratio is the median over the rounds of its loop time divided by the pure
+run of the same round: the machine's drift hits both sides of each ratio alike. Also: the pure vision stage's time
+per cycle split into camera (rendering), centroids and interpretation, and campaign throughput (a tiny
+``short_oracle`` graph campaign, and a nominal one).
 
 Targets (issue 14 §4, :data:`TARGETS`): graph single ≥ 150× real time for the whole run and ≤ 1.3× the pure cores,
 one process per node ≥ 60× for the whole run, the pure vision stage ≤ 2 ms per cycle, a nominal campaign ≥ 60
@@ -42,38 +44,49 @@ TARGETS: dict[str, tuple[str, str, float]] = {
 """Issue 14 §4's targets on 2 cores."""
 
 
-def measure(scenario, repeats: int = 3) -> dict[str, Any]:
+def measure(scenario, repeats: int = 5) -> dict[str, Any]:
+    import statistics
+
     from . import pipeline, runner
 
     pipeline.run_pure(scenario)  # warm-up: imports, caches (the same code then runs in the graph)
-    # the median of several pure runs by wall time: one run on a shared machine can take twice as long, and every
-    # ratio to the graph divides by it
-    pures = sorted((pipeline.run_pure(scenario) for _ in range(max(repeats, 1))), key=lambda r: r.wall_time_s)
-    pure = pures[len(pures) // 2]
     vision_parts = vision_breakdown(scenario)
-    out: dict[str, Any] = {
-        "scenario": scenario.name, "seed": scenario.seed, "outcome": pure.outcome.value, "sim_time_s": pure.sim_time_s,
-        "cycles": pure.cycles, "pure": {"wall_s": pure.wall_time_s, "rtf": pure.realtime_factor,
-                                        "per_cycle_ms": dict(pure.busy_per_cycle_ms_by_stage),
-                                        "wall_s_all": [r.wall_time_s for r in pures]},
-        "vision_parts_ms_per_cycle": vision_parts,
-    }
+    pures, graph = [], {"single": [], "multi": []}
     with tempfile.TemporaryDirectory() as tmp:
-        for mode in ("single", "multi"):
-            runs = [runner.run(scenario, mode=mode, bag_dir=f"{tmp}/{mode}{i}") for i in range(repeats)]
+        # interleaved rounds (pure, single, multi): this machine's speed drifts by up to 1.7x within minutes, and
+        # each graph run divided by the pure run of its own round compares like with like
+        for i in range(max(repeats, 1)):
+            pures.append(pipeline.run_pure(scenario))
+            for mode in graph:
+                graph[mode].append(runner.run(scenario, mode=mode, bag_dir=f"{tmp}/{mode}{i}"))
+        # the median pure run by wall time: one run on a shared machine can take twice as long
+        pure = sorted(pures, key=lambda r: r.wall_time_s)[len(pures) // 2]
+        out: dict[str, Any] = {
+            "scenario": scenario.name, "seed": scenario.seed, "outcome": pure.outcome.value,
+            "sim_time_s": pure.sim_time_s, "cycles": pure.cycles,
+            "pure": {"wall_s": pure.wall_time_s, "rtf": pure.realtime_factor,
+                     "per_cycle_ms": dict(pure.busy_per_cycle_ms_by_stage),
+                     "wall_s_all": [r.wall_time_s for r in pures]},
+            "vision_parts_ms_per_cycle": vision_parts,
+        }
+        for mode, done in graph.items():
+            pair_ratios = [(g.loop_wall_s or float("nan")) / p.wall_time_s for g, p in zip(done, pures, strict=True)]
             # the median run by loop time: 2 cores shared by up to 6 processes make single figures noisy
-            runs.sort(key=lambda r: r.loop_wall_s or float("inf"))
+            runs = sorted(done, key=lambda r: r.loop_wall_s or float("inf"))
             r = runs[len(runs) // 2]
             loop = r.loop_wall_s or float("nan")
             out[mode] = {
                 "outcome": r.outcome.value, "wall_s": r.wall_time_s, "loop_wall_s": loop,
                 "rtf_full_run": r.sim_time_s / r.wall_time_s, "rtf_loop": r.sim_time_s / loop,
                 "loop_per_cycle_ms": 1e3 * loop / max(r.cycles or 1, 1),
-                "graph_over_pure": loop / pure.wall_time_s,
+                # the headline ratio: the median over the rounds of (graph loop ÷ that round's pure run)
+                "graph_over_pure": statistics.median(pair_ratios),
+                "graph_over_pure_each_round": [round(x, 3) for x in pair_ratios],
+                "median_over_median": loop / pure.wall_time_s,
                 "same_fuel_as_pure": r.fuel_used_kg == pure.fuel_used_kg,
                 "repeats": repeats,
-                "loop_wall_s_all": [x.loop_wall_s for x in runs],
-                "wall_s_all": sorted(x.wall_time_s for x in runs),
+                "loop_wall_s_all": [x.loop_wall_s for x in done],
+                "wall_s_all": sorted(x.wall_time_s for x in done),
             }
             if r.busy_per_cycle_ms_by_stage:
                 out[mode]["busy_per_cycle_ms_by_node"] = r.busy_per_cycle_ms_by_stage
@@ -221,10 +234,10 @@ def _bound_text(name: str, h: dict[str, Any], m: dict[str, Any]) -> str:
         allowed = (TARGETS["single_over_pure"][2] - 1.0) * pure_ms
         return (f"the graph's loop takes {_f(loop_ms)} ms/cycle against {_f(pure_ms)} ms for the pure cores: "
                 f"{_f(in_nodes - pure_ms)} ms/cycle more inside the node callbacks (building and serialising the "
-                f"messages {_f(build)}, rclpy's publish with Fast DDS delivering them to the other nodes "
-                f"{_f(msgs.get('publish'))}, the recorder writing them {_f(record)}; then decoding, converting, cycle "
-                f"gating) and {_f(loop_ms - in_nodes)} ms/cycle outside them (the rclpy executor, /clock in every "
-                f"node, the runner). The target leaves {_f(allowed)} ms/cycle of overhead; building, serialising and "
+                f"messages {_f(build)}, rclpy's publish (and asking whether a DDS reader listens) "
+                f"{_f(msgs.get('publish'))}, the recorder writing them {_f(record)}; then converting, cycle gating) "
+                f"and {_f(loop_ms - in_nodes)} ms/cycle outside them (the rclpy executor, the in-process deliveries, "
+                f"the runner). The target leaves {_f(allowed)} ms/cycle of overhead; building, serialising and "
                 f"recording the run's messages alone take {_f(build + record)}")
     if name == "multi_rtf_full":
         imports = m.get("node_imports") or {}

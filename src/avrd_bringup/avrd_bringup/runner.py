@@ -325,11 +325,13 @@ def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=Non
     try:
         local = [name for name in Wiring.of(sc).nodes() if name not in external]
         in_process = _in_process_topics(local)
-        intra_process.deliver_in_process(ctx, in_process)  # before the nodes subscribe
+        # before the nodes subscribe; with every node here, rmw only for what a DDS reader hears (the scene always)
+        intra_process.deliver_in_process(ctx, in_process, skip_unheard=not external, rmw_always=(tp.MARKERS,))
         recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded), tapped=in_process)
         executor.add_node(recorder)
         for name in local:
             node = _make_node(name, sc, ctx, pace)
+            intra_process.sim_time_in_process(node)  # its /clock in-process too, when the sim runs here
             nodes.append(node)
             executor.add_node(node)
         sim = nodes[0] if tp.SIM not in external else None

@@ -15,12 +15,14 @@ from __future__ import annotations
 
 import functools
 import pathlib
+import struct
+import threading
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-__all__ = ["array_fields", "decoder", "encode", "message_class", "typename", "typestore"]
+__all__ = ["Encoded", "array_fields", "decoder", "encode", "message_class", "typename", "typestore"]
 
 
 @functools.lru_cache(maxsize=1)
@@ -93,7 +95,50 @@ def decoder(cls: type) -> Callable[[bytes], Any]:
     return decode
 
 
-def encode(msg: Any) -> bytes:
+class Encoded(bytes):
+    """Serialised bytes that remember the message object they were serialised from (``.message``).
+
+    An in-process subscription (:mod:`avrd_ros.intra_process`) hands that object to its callback instead of
+    decoding the bytes again (~0.2 ms a cycle): what rclcpp's intra-process delivery does with the published
+    message itself. It is the object :func:`decoder` would give (the same classes, numeric arrays as numpy arrays
+    of their type, owned by the message: ``msg_convert._new`` copies them), shared and read only like a decoded
+    one. Anywhere else the value is plain bytes (rclpy publishes it, the recorder writes it)."""
+
+    message: Any
+
+
+_SCRATCH = threading.local()  # .view: this thread's serialisation buffer, zero wherever nothing is being written
+SCRATCH_BYTES = 1 << 16
+"""Size of the buffer :func:`encode` serialises into; a larger message takes rosbags' own two-pass path."""
+_ZEROS = memoryview(bytes(SCRATCH_BYTES))
+
+
+def _scratch() -> memoryview:
+    view = getattr(_SCRATCH, "view", None)
+    if view is None:
+        view = _SCRATCH.view = memoryview(bytearray(SCRATCH_BYTES))
+        view[:4] = b"\x00\x01\x00\x00"  # CDR, little-endian; no options
+    return view
+
+
+def encode(msg: Any) -> Encoded:
     """``msg`` — a rosbags message object (:func:`message_class`) — serialised, little-endian CDR: the bytes
-    ``rclpy.serialization.serialize_message`` gives for the same message (tested), for ``publisher.publish``."""
-    return bytes(typestore().serialize_cdr(msg, msg.__msgtype__, little_endian=True))
+    ``rclpy.serialization.serialize_message`` gives for the same message (tested), for ``publisher.publish``;
+    they carry ``msg`` along (:class:`Encoded`).
+
+    rosbags' ``serialize_cdr`` walks the message twice, once for its size and once to write it; here rosbags'
+    per-type writer writes it once into a zeroed scratch buffer (the alignment padding it skips must be zeros),
+    which is zeroed again after the copy out; a message that does not fit takes rosbags' own path (the same bytes:
+    tested)."""
+    store = typestore()
+    view = _scratch()
+    try:
+        end = 4 + store.get_msgdef(msg.__msgtype__).serialize_cdr_le(view[4:], 0, msg, store)
+    except (ValueError, IndexError, struct.error):  # too large for the scratch buffer (or bad): partly written
+        view[4:] = _ZEROS[4:]
+        data = Encoded(store.serialize_cdr(msg, msg.__msgtype__, little_endian=True))
+    else:
+        data = Encoded(view[:end])
+        view[4:end] = _ZEROS[4:end]
+    data.message = msg
+    return data

@@ -14,13 +14,18 @@ communication for nodes composed in one process; rclpy has not, so this module d
   gating makes the order of deliveries irrelevant, and the run is the DDS-delivered run bit for bit (goldens).
 
 A publication still goes to rmw as well, for every subscriber outside the process (a node in another process,
-Foxglove, a user's ``--external`` node). A tap or an in-process subscription counts as a subscriber of its topic
+Foxglove, a user's ``--external`` node); when no node is external, only while a DDS reader has matched the
+publisher (``skip_unheard``, :func:`deliver_in_process`: rclcpp's rule for intra-process publishers). A message
+built by ``msg_convert.wire`` reaches the in-process subscriptions as the object it was encoded from
+(``cdr.Encoded``: no decoding), and each node's sim time follows ``/clock`` in-process when the sim runs in the
+process (:func:`sim_time_in_process`). A tap or an in-process subscription counts as a subscriber of its topic
 (:func:`count`), so the sim's graph check (every topic matched before cycle 0) sees the graph whichever way its
 parts listen; an outside process cannot see them (``ros2 topic info`` lists DDS endpoints only), so the runner
 uses none of this when the sim is external (docs/node-contract.md). Everything belongs to an rclpy Context (one
 run's graph): runs in one process, one after the other or side by side, never hear each other. (:data:`RMW_SPENT`,
 a timing figure, is per process: it describes a run only when the run is alone in its process, as in
-``./avrd bench``.) ``AVRD_INTRA_PROCESS=0`` in the environment turns it all off (every message through DDS).
+``./avrd bench``.) ``AVRD_INTRA_PROCESS=0`` in the environment turns it all off (every message through DDS);
+``AVRD_RMW_UNHEARD=1`` only the skipping (every publication to rmw as well).
 """
 from __future__ import annotations
 
@@ -44,12 +49,19 @@ def enabled() -> bool:
     return os.environ.get("AVRD_INTRA_PROCESS", "1") != "0"
 
 
+def enabled_skip_unheard() -> bool:
+    """False when ``AVRD_RMW_UNHEARD=1``: every publication also goes to rmw, heard or not, for comparison."""
+    return os.environ.get("AVRD_RMW_UNHEARD", "0") != "1"
+
+
 class _Graph:
     """One context's in-process listeners and the deliveries waiting for :func:`drain`."""
 
     def __init__(self) -> None:
         self.taps: dict[str, list[Tap]] = {}
         self.local_topics: frozenset[str] = frozenset()
+        self.rmw_when_unheard: frozenset[str] = frozenset()  # local topics published to rmw even when no DDS reader
+        self.skip_unheard = False
         self.subscribers: dict[str, list[Callable[[bytes], None]]] = {}
         self.queue: deque[tuple[Callable[[bytes], None], bytes]] = deque()
 
@@ -76,10 +88,21 @@ def remove(context, tap: Tap) -> None:
             fns.remove(tap)
 
 
-def deliver_in_process(context, topics: Iterable[str]) -> None:
+def deliver_in_process(context, topics: Iterable[str], *, skip_unheard: bool = False,
+                       rmw_always: Iterable[str] = ()) -> None:
     """Declare the topics whose publishers run in this process: a node of ``context`` created afterwards subscribes
-    to them in-process (:func:`in_process`), not through DDS."""
-    _of(context).local_topics = frozenset(topics)
+    to them in-process (:func:`in_process`), not through DDS.
+
+    ``skip_unheard``: a publication on one of them goes to rmw only while a DDS reader has matched the publisher
+    (rclcpp's rule for intra-process publishers: ``get_subscription_count() > get_intra_process_subscription_count()``)
+    — except on the ``rmw_always`` topics. For a run whose every subscriber by design is in this process (the runner
+    sets it when no node is ``--external``): nobody outside the process hears the topic unless it subscribed, and a
+    reader that matches later gets what is published from then on, not the transient-local history (as with rclcpp:
+    docs/node-contract.md). Saves rmw's publish (~20 µs) on every message no one outside the process listens to."""
+    graph = _of(context)
+    graph.local_topics = frozenset(topics)
+    graph.skip_unheard = bool(skip_unheard) and enabled_skip_unheard()
+    graph.rmw_when_unheard = frozenset(rmw_always)
 
 
 def in_process(context, topic: str) -> bool:
@@ -91,6 +114,42 @@ def subscribe(context, topic: str, callback: Callable[[bytes], None]) -> None:
     """An in-process subscription: ``callback(cdr_bytes)`` for every publication on ``topic`` in ``context``, at the
     next :func:`drain`."""
     _of(context).subscribers.setdefault(topic, []).append(callback)
+
+
+CLOCK_TOPIC = "/clock"
+
+
+def sim_time_in_process(node) -> bool:
+    """Have ``node``'s sim time (rclpy's TimeSource, ``use_sim_time``) follow ``/clock`` in-process when the sim
+    publishing it runs in this process (:func:`in_process`); returns whether it does.
+
+    rclpy's TimeSource subscribes every node to ``/clock`` through DDS; in one process that is one more DDS delivery
+    per node and cycle, each decoded by rclpy into a generated message. This replaces that subscription by an
+    in-process one that hands the same time to the TimeSource's own callback (``clock_callback``): the node's clock
+    reads what it read before, as soon as the spin loop delivers (the nodes use sim time for nothing the lockstep
+    depends on: their stamps come from the messages). Uses two attributes of rclpy's Node and TimeSource
+    (``_time_source``, ``_clock_sub``; rclpy is pinned): without them the node keeps its DDS subscription."""
+    source = getattr(node, "_time_source", None)
+    dds_sub = getattr(source, "_clock_sub", None)
+    if dds_sub is None or not in_process(node.context, CLOCK_TOPIC):
+        return False
+    from types import SimpleNamespace
+
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+
+    from .cdr import Encoded, decoder
+
+    decode = decoder(Clock)
+
+    def on_clock(raw: bytes) -> None:
+        stamp = (raw.message if type(raw) is Encoded else decode(raw)).clock
+        source.clock_callback(SimpleNamespace(clock=Time(sec=stamp.sec, nanosec=stamp.nanosec)))
+
+    node.destroy_subscription(dds_sub)
+    source._clock_sub = None
+    subscribe(node.context, CLOCK_TOPIC, on_clock)
+    return True
 
 
 def count(context, topic: str) -> int:
@@ -141,12 +200,17 @@ class TappedPublisher:
     def __init__(self, node, msg_type, topic: str, qos) -> None:
         self.topic = topic
         self.publisher = node.create_publisher(msg_type, topic, qos)
-        self._graph = _of(node.context)
+        self._graph = graph = _of(node.context)
+        self._only_if_heard = (graph.skip_unheard and topic in graph.local_topics
+                               and topic not in graph.rmw_when_unheard)
+        """Publish to rmw only while a DDS reader has matched (:func:`deliver_in_process`)."""
 
     def publish(self, msg: Any) -> None:
-        data = bytes(msg) if isinstance(msg, (bytes, bytearray)) else serialised(msg)
+        # bytes as they are (cdr.Encoded: they carry their message for the in-process subscriptions)
+        data = msg if isinstance(msg, bytes) else bytes(msg) if isinstance(msg, bytearray) else serialised(msg)
         started = time.perf_counter()
-        self.publisher.publish(data)
+        if not self._only_if_heard or self.publisher.get_subscription_count():
+            self.publisher.publish(data)
         RMW_SPENT[0] += time.perf_counter() - started
         graph = self._graph
         for tap in graph.taps.get(self.topic, ()):

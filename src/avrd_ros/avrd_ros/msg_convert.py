@@ -58,7 +58,7 @@ def _new(cls, **fields):
         if light is None:
             light = _LIGHT_CLASSES[cls] = (cdr.message_class(cls), cdr.array_fields(cls))
         for k, dtype in light[1]:
-            fields[k] = np.asarray(fields[k], dtype=dtype)
+            fields[k] = np.array(fields[k], dtype=dtype)  # a copy: an in-process subscriber gets this very message
         return light[0](**fields)
     known = _FIELDS.get(cls)
     if known is None:

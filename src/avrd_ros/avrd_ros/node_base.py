@@ -57,11 +57,13 @@ def subscribe(node: Node, msg_type, topic: str, callback: Callable[[Any], None],
 
     if not FAST_DECODE:
         return node.create_subscription(msg_type, topic, callback, qos)
-    from .cdr import decoder
+    from .cdr import Encoded, decoder
 
     decode = decoder(msg_type)
     if intra_process.in_process(node.context, topic):  # its publisher runs in this process (--mode single)
-        return intra_process.subscribe(node.context, topic, lambda raw: callback(decode(raw)))
+        # the message object the bytes were encoded from, when they carry it (cdr.Encoded), else decoded
+        return intra_process.subscribe(node.context, topic,
+                                       lambda raw: callback(raw.message if type(raw) is Encoded else decode(raw)))
     return node.create_subscription(msg_type, topic, lambda raw: callback(decode(raw)), qos, raw=True)
 
 
