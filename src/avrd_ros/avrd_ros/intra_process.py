@@ -60,7 +60,7 @@ class _Graph:
     def __init__(self) -> None:
         self.taps: dict[str, list[Tap]] = {}
         self.local_topics: frozenset[str] = frozenset()
-        self.rmw_when_unheard: frozenset[str] = frozenset()  # local topics published to rmw even when no DDS reader
+        self.rmw_always: frozenset[str] = frozenset()  # local topics published to rmw even when no DDS reader
         self.skip_unheard = False
         self.subscribers: dict[str, list[Callable[[bytes], None]]] = {}
         self.queue: deque[tuple[Callable[[bytes], None], bytes]] = deque()
@@ -102,7 +102,7 @@ def deliver_in_process(context, topics: Iterable[str], *, skip_unheard: bool = F
     graph = _of(context)
     graph.local_topics = frozenset(topics)
     graph.skip_unheard = bool(skip_unheard) and enabled_skip_unheard()
-    graph.rmw_when_unheard = frozenset(rmw_always)
+    graph.rmw_always = frozenset(rmw_always)
 
 
 def in_process(context, topic: str) -> bool:
@@ -202,7 +202,7 @@ class TappedPublisher:
         self.publisher = node.create_publisher(msg_type, topic, qos)
         self._graph = graph = _of(node.context)
         self._only_if_heard = (graph.skip_unheard and topic in graph.local_topics
-                               and topic not in graph.rmw_when_unheard)
+                               and topic not in graph.rmw_always)
         """Publish to rmw only while a DDS reader has matched (:func:`deliver_in_process`)."""
 
     def publish(self, msg: Any) -> None:
