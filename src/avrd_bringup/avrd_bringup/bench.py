@@ -44,7 +44,7 @@ TARGETS: dict[str, tuple[str, str, float]] = {
 """Issue 14 §4's targets on 2 cores."""
 
 
-def measure(scenario, repeats: int = 5) -> dict[str, Any]:
+def measure(scenario, repeats: int = 7) -> dict[str, Any]:
     import statistics
 
     from . import pipeline, runner

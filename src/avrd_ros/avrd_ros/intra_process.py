@@ -165,10 +165,12 @@ def pending(context) -> bool:
     return bool(graph is not None and graph.queue)
 
 
-DRAIN_BUDGET_S = 0.01
+DRAIN_BUDGET_S = 0.05
 """How long one :func:`drain` may deliver: in one process every answer of the lockstep is an in-process delivery, so
 an unbounded drain would run the whole docking inside one call; the spin loop gets control back this often (its
-signal checks, progress, the executor's timers)."""
+signal checks, progress, the executor's timers: the sim's own ticks every 20 ms, its timeouts are seconds). 50 ms
+rather than 10: each return to the executor costs a ``spin_once`` (~0.1–0.3 ms here); a nominal run spins ~35
+times instead of ~165."""
 
 
 def drain(context, budget_s: float = DRAIN_BUDGET_S) -> int:
