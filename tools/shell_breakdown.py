@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-import time
 from collections import defaultdict
 
 NODES = (("avrd_sim.node", "SimNode", "sim"), ("avrd_vision.node", "VisionNode", "vision"),
@@ -27,6 +26,8 @@ def _time_stage_steps(spent: dict[str, float]) -> None:
     """Have every node created from now on time its stage's ``step`` into ``spent[stage name]`` (s)."""
     import importlib
 
+    from avrd_bringup.bench import timed
+
     for module, cls_name, key in NODES:
         cls = getattr(importlib.import_module(module), cls_name)
         init = cls.__init__
@@ -34,16 +35,7 @@ def _time_stage_steps(spent: dict[str, float]) -> None:
         def timed_init(self, *args, _init=init, _key=key, **kwargs):
             _init(self, *args, **kwargs)
             stage = getattr(self, "stage", None) or self.guidance  # guidance's node calls its stage .guidance
-            step = stage.step
-
-            def timed_step(*a, **k):
-                started = time.perf_counter()
-                try:
-                    return step(*a, **k)
-                finally:
-                    spent[_key] += time.perf_counter() - started
-
-            stage.step = timed_step
+            stage.step = timed(stage.step, spent, _key)
 
         cls.__init__ = timed_init
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+import time
 from typing import Any
 
 HEADLINE = ("rtf_pure", "rtf_single_full", "rtf_multi_full", "rtf_single_loop", "rtf_multi_loop",
@@ -139,7 +140,6 @@ def node_import_times() -> dict[str, Any]:
     and each node module alone (s)."""
     import subprocess
     import sys
-    import time
 
     from .runner import NODE_MODULES
 
@@ -157,32 +157,35 @@ def node_import_times() -> dict[str, Any]:
     return out
 
 
+def timed(fn, spent: dict[str, float], key: str):
+    """``fn`` that adds the wall time (s) of each call to ``spent[key]`` (for breakdowns: here and
+    tools/shell_breakdown.py)."""
+
+    def wrapper(*a, **k):
+        t0 = time.perf_counter()
+        try:
+            return fn(*a, **k)
+        finally:
+            spent[key] += time.perf_counter() - t0
+
+    return wrapper
+
+
 def vision_breakdown(scenario) -> dict[str, float]:
     """The pure vision stage's wall time per cycle (ms) split into ``camera`` (rendering the four frames),
     ``centroids``, ``interpretation`` (every solve of the cycle) and ``other`` (priors, covariances, the stage):
     one more pure run with timers around those calls (restored afterwards; the run itself is unchanged)."""
-    import time
-
     from avrd_vision.core import measure as fsw
     from avrd_vision.core import sensor
 
     from . import pipeline
 
     spent = {"camera": 0.0, "centroids": 0.0, "interpretation": 0.0}
-
-    def timed(fn, key):
-        def wrapper(*a, **k):
-            t0 = time.perf_counter()
-            try:
-                return fn(*a, **k)
-            finally:
-                spent[key] += time.perf_counter() - t0
-        return wrapper
-
     saved = (sensor.CameraSensor.step, fsw.find_centroid, fsw.interpret, fsw.interpret_closed_form)
-    sensor.CameraSensor.step = timed(saved[0], "camera")  # type: ignore[method-assign]
-    fsw.find_centroid = timed(saved[1], "centroids")
-    fsw.interpret, fsw.interpret_closed_form = timed(saved[2], "interpretation"), timed(saved[3], "interpretation")
+    sensor.CameraSensor.step = timed(saved[0], spent, "camera")  # type: ignore[method-assign]
+    fsw.find_centroid = timed(saved[1], spent, "centroids")
+    fsw.interpret = timed(saved[2], spent, "interpretation")
+    fsw.interpret_closed_form = timed(saved[3], spent, "interpretation")
     try:
         r = pipeline.run_pure(scenario)
     finally:

@@ -81,10 +81,13 @@ def decoder(cls: type) -> Callable[[bytes], Any]:
     Bytes equal to the last ones decoded for the type give the same object again: in one process several nodes
     receive each message (the measurement: both filters, guidance and the sim), and decoding it once saves ~0.2 ms
     a cycle. So a decoded message is shared and must be read only (the nodes copy what they keep:
-    ``avrd_ros.msg_convert``'s ``*_from_msg``)."""
+    ``avrd_ros.msg_convert``'s ``*_from_msg``). Bytes that carry the message they were encoded from
+    (:class:`Encoded`: an in-process delivery) give that message, undecoded."""
     name, deserialize = typename(cls), typestore().deserialize_cdr
 
     def decode(raw: bytes) -> Any:
+        if type(raw) is Encoded:
+            return raw.message
         last = _LAST.get(name)
         if last is not None and last[0] == raw:
             return last[1]
@@ -98,11 +101,11 @@ def decoder(cls: type) -> Callable[[bytes], Any]:
 class Encoded(bytes):
     """Serialised bytes that remember the message object they were serialised from (``.message``).
 
-    An in-process subscription (:mod:`avrd_ros.intra_process`) hands that object to its callback instead of
-    decoding the bytes again (~0.2 ms a cycle): what rclcpp's intra-process delivery does with the published
-    message itself. It is the object :func:`decoder` would give (the same classes, numeric arrays as numpy arrays
-    of their type, owned by the message: ``msg_convert._new`` copies them), shared and read only like a decoded
-    one. Anywhere else the value is plain bytes (rclpy publishes it, the recorder writes it)."""
+    :func:`decoder` hands that object back instead of decoding the bytes again, so an in-process subscription
+    (:mod:`avrd_ros.intra_process`) skips the decoding (~0.2 ms a cycle): what rclcpp's intra-process delivery does
+    with the published message itself. It is the object decoding would give (the same classes, numeric arrays as
+    numpy arrays of their type, owned by the message: ``msg_convert._new`` copies them), shared and read only like
+    a decoded one. Anywhere else the value is plain bytes (rclpy publishes it, the recorder writes it)."""
 
     message: Any
 

@@ -138,12 +138,12 @@ def sim_time_in_process(node) -> bool:
     from builtin_interfaces.msg import Time
     from rosgraph_msgs.msg import Clock
 
-    from .cdr import Encoded, decoder
+    from .cdr import decoder
 
     decode = decoder(Clock)
 
     def on_clock(raw: bytes) -> None:
-        stamp = (raw.message if type(raw) is Encoded else decode(raw)).clock
+        stamp = decode(raw).clock
         source.clock_callback(SimpleNamespace(clock=Time(sec=stamp.sec, nanosec=stamp.nanosec)))
 
     node.destroy_subscription(dds_sub)

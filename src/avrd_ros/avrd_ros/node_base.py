@@ -57,13 +57,11 @@ def subscribe(node: Node, msg_type, topic: str, callback: Callable[[Any], None],
 
     if not FAST_DECODE:
         return node.create_subscription(msg_type, topic, callback, qos)
-    from .cdr import Encoded, decoder
+    from .cdr import decoder
 
-    decode = decoder(msg_type)
+    decode = decoder(msg_type)  # in-process, bytes from mc.wire give back the message they were encoded from
     if intra_process.in_process(node.context, topic):  # its publisher runs in this process (--mode single)
-        # the message object the bytes were encoded from, when they carry it (cdr.Encoded), else decoded
-        return intra_process.subscribe(node.context, topic,
-                                       lambda raw: callback(raw.message if type(raw) is Encoded else decode(raw)))
+        return intra_process.subscribe(node.context, topic, lambda raw: callback(decode(raw)))
     return node.create_subscription(msg_type, topic, lambda raw: callback(decode(raw)), qos, raw=True)
 
 
