@@ -49,7 +49,9 @@ def test_every_process_of_a_run_binds_its_sockets_to_loopback_only(tmp_path, mod
         while time.monotonic() < deadline:
             assert proc.poll() is None, proc.communicate()[1][-2000:]
             runner = psutil.Process(proc.pid)
-            procs = [runner, *runner.children()]
+            kids = runner.children()
+            writers = [k for k in kids if "avrd_bringup.bag_writer" in " ".join(k.cmdline())]  # no DDS: a pipe
+            procs = [runner, *(k for k in kids if k not in writers)]
             mcap = list((tmp_path / "bag").glob("*.mcap"))
             if len(procs) >= expected and mcap and mcap[0].stat().st_size > 20_000:  # cycles are being recorded
                 break
@@ -57,11 +59,13 @@ def test_every_process_of_a_run_binds_its_sockets_to_loopback_only(tmp_path, mod
         else:
             raise AssertionError("the run did not get going")
         report = {p.pid: _sockets(p.pid) for p in procs}
+        writer_sockets = [_sockets(w.pid) for w in writers]
         shm = {p.pid: _shm_segments(p.pid) for p in procs}
     finally:
         proc.terminate()
         proc.communicate(timeout=60)
     assert all(report.values()), f"every DDS participant has sockets: {report}"
+    assert not any(writer_sockets), f"the bag's writer process has no sockets at all: {writer_sockets}"
     bad = {pid: _not_loopback(s) for pid, s in report.items() if _not_loopback(s)}
     assert not bad, f"sockets bound to 0.0.0.0 or an external address: {bad}"
     assert not any(shm.values()), f"no shared-memory transport (a killed node would leave it in /dev/shm): {shm}"

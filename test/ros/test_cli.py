@@ -61,8 +61,8 @@ def test_ctrl_c_closes_the_bag(tmp_path):
 
     env = dict(os.environ, AVRD_ROOT=str(tmp_path))
     p = subprocess.Popen([sys.executable, "-m", "avrd_bringup.cli", "run", "--json", "--bag", str(tmp_path / "bag"),
-                          "--set", "run.time_limit_s=5000"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True)
+                          "--set", "run.time_limit_s=5000", "--pace", "50"],  # paced: >= 9 s, still running at 1.5
+                         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while not list((tmp_path / "bag").glob("*.mcap")) and time.monotonic() < deadline:
         time.sleep(0.2)

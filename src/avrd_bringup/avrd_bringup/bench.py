@@ -238,7 +238,8 @@ def _bound_text(name: str, h: dict[str, Any], m: dict[str, Any]) -> str:
         return (f"the graph's loop takes {_f(loop_ms)} ms/cycle against {_f(pure_ms)} ms for the pure cores: "
                 f"{_f(in_nodes - pure_ms)} ms/cycle more inside the node callbacks (building and serialising the "
                 f"messages {_f(build)}, rclpy's publish (and asking whether a DDS reader listens) "
-                f"{_f(msgs.get('publish'))}, the recorder writing them {_f(record)}; then converting, cycle gating) "
+                f"{_f(msgs.get('publish'))}, the recorder taking them (for the bag's writer process) {_f(record)}; "
+                f"then converting, cycle gating) "
                 f"and {_f(loop_ms - in_nodes)} ms/cycle outside them (the rclpy executor, the in-process deliveries, "
                 f"the runner). The target leaves {_f(allowed)} ms/cycle of overhead; building, serialising and "
                 f"recording the run's messages alone take {_f(build + record)}")

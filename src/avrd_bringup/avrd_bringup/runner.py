@@ -237,6 +237,7 @@ def run(
     on_join: Callable[[str], None] | None = None,
     live=None,
     pace: float | None = None,
+    inline_bag: bool | None = None,
 ) -> RunResult:
     """Run the graph to an outcome; returns the summary (``RunResult.to_json()`` is the ``--json`` object).
 
@@ -245,7 +246,10 @@ def run(
     ``external``: slots (``guidance`` or ``guidance_node``, ...) left to processes the user starts; ``on_join`` gets
     the ``join: VAR=value ...`` line they need, once the domain is leased. ``live``: a
     :class:`avrd_bringup.live.LiveServer` the recorder also feeds. ``pace``: publish cycles at most that many
-    times real time (None: as fast as the graph answers).
+    times real time (None: as fast as the graph answers). ``inline_bag``: write the bag in this process (True) or in
+    a writer process of its own (False; avrd_bringup.bag_writer); None: a process of its own for a single-process
+    run, whose lockstep then does not wait on the writing (unless ``AVRD_BAG_WRITER=inline`` or ``live``), inline for
+    ``multi``, whose node processes already share the cores (and start up with the writer's ~0.2 s of CPU).
     """
     if mode not in ("single", "multi"):
         raise ValueError(f"mode must be 'single' or 'multi', got {mode!r}")
@@ -267,9 +271,11 @@ def run(
                 on_join(join_line(domain))
             recorded: dict[str, list] = {}  # what the recorder wrote of the topics the figures need, decoded
             if mode == "single":
-                result = _run_single(sc, int(domain), bag_dir, on_status, external, live, pace, recorded)
+                result = _run_single(sc, int(domain), bag_dir, on_status, external, live, pace, recorded,
+                                     inline_bag)
             else:
-                result = _run_multi(sc, domain, bag_dir, on_status, kill_node, external, live, pace, recorded)
+                result = _run_multi(sc, domain, bag_dir, on_status, kill_node, external, live, pace, recorded,
+                                    True if inline_bag is None else inline_bag)
             _mark_external(result, external)
         write_scenario(bag_dir, scenario)  # the scenario travels with the bag (./avrd replay rebuilds nodes from it)
         if result.state == "finished":  # the closed-loop consistency figures, from what the graph recorded
@@ -304,7 +310,7 @@ def _final_result(recorder) -> RunResult | None:
 
 
 def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=None,
-                recorded: dict[str, list] | None = None) -> RunResult:
+                recorded: dict[str, list] | None = None, inline_bag: bool | None = None) -> RunResult:
     import rclpy
 
     from avrd_ros.node_base import make_executor
@@ -327,7 +333,8 @@ def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=Non
         in_process = _in_process_topics(local)
         # before the nodes subscribe; with every node here, rmw only for what a DDS reader hears (the scene always)
         intra_process.deliver_in_process(ctx, in_process, skip_unheard=not external, rmw_always=(tp.MARKERS,))
-        recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded), tapped=in_process)
+        recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded), tapped=in_process,
+                            inline=bool(inline_bag))
         executor.add_node(recorder)
         for name in local:
             node = _make_node(name, sc, ctx, pace)
@@ -462,7 +469,7 @@ def _write_status(recorder, result: RunResult) -> None:
     from avrd_ros.intra_process import serialised
     from avrd_ros.msg_convert import header
 
-    t = float(result.sim_time_s or getattr(recorder, "_last_ns", 0) / 1e9)
+    t = float(result.sim_time_s or recorder.last_ns / 1e9)
     if result.sim_time_s is None:
         result.sim_time_s = t
     msg = RunStatus(header=header(t), state="aborted", outcome=Outcome.ABORTED.value, sim_time=t,
@@ -476,7 +483,7 @@ def _mean(xs):
 
 
 def _run_multi(sc, domain, bag_dir, on_status, kill_node, external=(), live=None, pace=None,
-               recorded: dict[str, list] | None = None) -> RunResult:
+               recorded: dict[str, list] | None = None, inline_bag: bool = True) -> RunResult:
     """One process per node. Each gets the scenario on stdin and logs to an anonymous file (nothing named on disk
     unless a node fails), the domain lease's descriptor (the domain stays leased while it lives) and
     ``AVRD_PARENT_PID`` (it dies with this process). The node processes are started from the calling thread,
@@ -501,7 +508,8 @@ def _run_multi(sc, domain, bag_dir, on_status, kill_node, external=(), live=None
     interrupted = False
     result = _aborted("the graph did not start")
     try:
-        recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded))  # every topic through DDS
+        recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded),  # every topic through DDS
+                            inline=inline_bag)
         executor.add_node(recorder)
         for name in Wiring.of(sc).nodes():
             if name in external:

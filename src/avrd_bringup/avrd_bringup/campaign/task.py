@@ -135,7 +135,9 @@ def _run_graph(spec: RunSpec, sc, meta: dict[str, Any]) -> tuple[RunResult, dict
             raise RunTimeout(f"exceeded run_timeout_s={spec.run_timeout_s:g}")
 
     try:
-        result = runner.run(sc, mode="single", bag_dir=bag_dir, on_status=watchdog)
+        # the bag written inline: the campaign's workers keep every core busy already, and a writer process per run
+        # would add its start-up (~0.2 s of CPU) to each run
+        result = runner.run(sc, mode="single", bag_dir=bag_dir, on_status=watchdog, inline_bag=True)
         timed_out = result.outcome == Outcome.ABORTED and str(result.detail or "").startswith("RunTimeout")
         meta = dict(meta, outcome=_outcome_text(result.outcome))
         traj = tj.from_bag(bag_dir, meta) if (bag_dir / "metadata.yaml").exists() or any(bag_dir.glob("*.mcap")) \
