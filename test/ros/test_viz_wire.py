@@ -57,3 +57,23 @@ def test_the_re_stamped_aid_marker_is_the_one_built_afresh():
         fresh = mc.wire(viz.aid_in_use_marker, lamps, aid, valid, t)
         assert mc.wire(light, aid, valid, t) == fresh
         assert serialised(generated(aid, valid, t)) == fresh
+
+
+def test_re_stamped_bytes_are_the_bytes_built_afresh():
+    """mc.wire_restamped (the aid in use, the camera's transform): the first message's bytes with another stamp are
+    what serialising the message afresh gives, and they carry a message with that stamp (the in-process view)."""
+    from avrd_common import geometry as geo
+    from avrd_ros import msg_convert as mc
+    from avrd_sim import viz
+
+    lamps = [np.asarray(geo.Geometry().lamps, dtype=float), np.asarray(geo.Geometry().lamps, dtype=float) + 1.0]
+    markers, cache = viz.AidInUseMarkers(lamps), {}
+    for aid, valid, t in ((0, True, 1.0), (0, False, 2.25), (0, True, 3.5), (1, True, 4.0), (0, True, 1e3 + 1 / 30)):
+        fresh = mc.wire(viz.aid_in_use_marker, lamps, aid, valid, t)
+        got = markers.wire(aid, valid, t)
+        assert got == fresh and got.message.header == fresh.message.header, (aid, valid, t)
+        assert got.message.points == fresh.message.points and got.message.color == fresh.message.color
+        args = ("chase", "camera", (0.5, 0.0, 1.25), (0, 0, 0, 1))
+        tf = mc.wire_restamped(cache, "camera", t, mc.transform_to_msg, t, *args)
+        assert tf == mc.wire(mc.transform_to_msg, t, *args) and mc.seconds(tf.message.header.stamp) == pytest.approx(t)
+    assert len(cache) == 1

@@ -17,8 +17,11 @@ conversion of the Python message is skipped.
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import os
+import struct
 import threading
 import time
 from collections.abc import Callable
@@ -56,7 +59,8 @@ def _new(cls, **fields):
     if getattr(_LIGHT, "on", False):
         light = _LIGHT_CLASSES.get(cls)
         if light is None:
-            light = _LIGHT_CLASSES[cls] = (cdr.message_class(cls), cdr.array_fields(cls))
+            _light_class(cls)
+            light = _LIGHT_CLASSES[cls]
         for k, dtype in light[1]:
             fields[k] = np.array(fields[k], dtype=dtype)  # a copy: an in-process subscriber gets this very message
         return light[0](**fields)
@@ -100,6 +104,34 @@ def wire(to_msg: Callable[..., Any], *args: Any) -> bytes:
     return data
 
 
+_STAMP = struct.Struct("<iI")  # builtin_interfaces/Time in little-endian CDR (what cdr.encode writes)
+
+
+def wire_restamped(cache: dict[Any, bytes], key: Any, t: float, to_msg: Callable[..., Any], *args: Any) -> bytes:
+    """``wire(to_msg, *args)`` for a message that, for one ``key``, differs from the previous ones only in its header's
+    stamp (``t``, the message's first field a std_msgs/Header): the first one is built and serialised (kept in
+    ``cache``), the next ones are its bytes with the stamp's 8 bytes replaced (the stamp sits at the same offset in
+    every message that starts with a header; the bytes are those ``wire`` gives: tested), carrying a shallow copy of
+    its message with their own header. For a marker re-sent every cycle (the aid in use: ~0.08 ms a cycle to build
+    and serialise) or a fixed transform (the camera's)."""
+    base = cache.get(key)
+    if base is None:
+        base = cache[key] = wire(to_msg, *args)
+        return base
+    started = time.perf_counter()
+    message = copy.copy(base.message)  # type: ignore[attr-defined]
+    prev, _LIGHT.on = getattr(_LIGHT, "on", False), True
+    try:
+        message.header = header(t, message.header.frame_id)
+    finally:
+        _LIGHT.on = prev
+    data = cdr.Encoded(base[:4] + _STAMP.pack(message.header.stamp.sec, message.header.stamp.nanosec) + base[12:])
+    data.message = message
+    WIRE_SPENT[0] += time.perf_counter() - started
+    WIRE_SPENT[1] += 1
+    return data
+
+
 def stamp(t: float) -> Time:
     """Sim time (s) → builtin_interfaces/Time, rounded to the nanosecond (avrd_common.wire.stamp_ns)."""
     sec, nanosec = stamp_ns(t)
@@ -110,11 +142,47 @@ def seconds(s: Time) -> float:
     return stamp_seconds(s.sec, s.nanosec)
 
 
+_LIGHT_HEADERS: dict[tuple[float, str], Any] = {}  # inside wire(): the headers built lately, by (t, frame)
+_LIGHT_HEADERS_KEPT = 64
+
+
 def header(t: float, frame: str = PRIMARY_FRAME) -> Header:
+    """std_msgs/Header at sim time ``t`` in ``frame``. Inside :func:`wire` one object per (t, frame) is shared by the
+    messages that need it (a cycle's messages carry ~23 headers of ~11 distinct stamps; a message is read only once
+    built, like a decoded one): ~3 µs each saved."""
+    if getattr(_LIGHT, "on", False):
+        key = (t, frame)
+        made = _LIGHT_HEADERS.get(key)
+        if made is None:
+            if len(_LIGHT_HEADERS) >= _LIGHT_HEADERS_KEPT:
+                _LIGHT_HEADERS.clear()
+            made = _LIGHT_HEADERS[key] = _new(Header, stamp=stamp(t), frame_id=frame)
+        return made
     return _new(Header, stamp=stamp(t), frame_id=frame)
 
 
+_F64 = np.dtype(np.float64)
+
+
+def _light_class(cls: type) -> type:
+    """rosbags' dataclass of ``cls``'s type (what :func:`_new` builds inside :func:`wire`)."""
+    light = _LIGHT_CLASSES.get(cls)
+    if light is None:
+        light = _LIGHT_CLASSES[cls] = (cdr.message_class(cls), cdr.array_fields(cls))
+    return light[0]
+
+
+def _float_values(v, n: int) -> list[float] | None:
+    """The values of ``v`` as Python floats when it is a float64 array of shape (n,) — the common case, converted at
+    once (``tolist``: the same floats, ~1 µs less than one by one) — else None."""
+    if type(v) is np.ndarray and v.shape == (n,) and v.dtype == _F64:
+        return v.tolist()
+    return None
+
+
 def vec3(v) -> Vector3:
+    if getattr(_LIGHT, "on", False) and (xyz := _float_values(v, 3)) is not None:  # ~37 a cycle
+        return _light_class(Vector3)(x=xyz[0], y=xyz[1], z=xyz[2])
     return _new(Vector3, x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
@@ -123,6 +191,8 @@ def arr3(v: Vector3) -> np.ndarray:
 
 
 def quat(q) -> Quaternion:
+    if getattr(_LIGHT, "on", False) and (xyzw := _float_values(q, 4)) is not None:
+        return _light_class(Quaternion)(x=xyzw[0], y=xyzw[1], z=xyzw[2], w=xyzw[3])
     return _new(Quaternion, x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
 
 
@@ -347,12 +417,10 @@ def command_from_msg(m: am.ThrusterCommand) -> ty.ThrusterCommand:
 
 def guidance_status_to_msg(status: ty.GuidanceStatus) -> am.GuidanceStatus:
     """The message's named fields, and every other field of the status as JSON in ``detail``."""
-    import dataclasses
     import json
 
-    named = {"cycle", "t", "mode", "goal", "range_m", "rpy_errors", "sigma_margin_m", "misalign_allowance_m",
-             "anticipation_s", "hold_reason"}
-    extra = {f.name: getattr(status, f.name) for f in dataclasses.fields(status) if f.name not in named}
+    extra = {name: (v.tolist() if type(v) is np.ndarray else v)  # as _json_default would: the same JSON, sooner
+             for name in _status_detail_fields(type(status)) for v in (getattr(status, name),)}
     roll, pitch, yaw = (float(x) for x in np.asarray(status.rpy_errors, dtype=float).reshape(3))
     # through _new like the others: the byte differences once seen against the generated constructor were in the
     # alignment padding, which rclpy's serialisation leaves uninitialised (the test now compares every field)
@@ -369,6 +437,17 @@ def guidance_status_to_msg(status: ty.GuidanceStatus) -> am.GuidanceStatus:
         hold_reason=status.hold_reason,
         detail=json.dumps(extra, default=_json_default),
     )
+
+
+@functools.cache
+def _status_detail_fields(cls: type) -> tuple[str, ...]:
+    """The fields of GuidanceStatus (``cls``) that go into ``detail`` (every one the message has no field of), in
+    order."""
+    import dataclasses
+
+    named = {"cycle", "t", "mode", "goal", "range_m", "rpy_errors", "sigma_margin_m", "misalign_allowance_m",
+             "anticipation_s", "hold_reason"}
+    return tuple(f.name for f in dataclasses.fields(cls) if f.name not in named)
 
 
 def _json_default(o):

@@ -102,6 +102,7 @@ class SimNode(Node):
         # every docking aid's lamps (target frame) for Foxglove: all dimmed at start, the measured one each cycle
         self.aid_lamps = [g.lamps for g in aid_geometries(self.geometry, aids_of(scenario["target"]))]
         self.aid_in_use = viz.AidInUseMarkers(self.aid_lamps)  # built inside mc.wire: rosbags' classes
+        self._camera_tf: dict[str, bytes] = {}  # the camera's fixed transform, serialised once (mc.wire_restamped)
         q = LOCKSTEP_QOS
         self.pub_clock = advertise(self, Clock, tp.CLOCK, 10)
         self.pub_cycle = advertise(self, CycleTruth, tp.CYCLE_TRUTH, q)
@@ -202,7 +203,7 @@ class SimNode(Node):
         self.wall_per_cycle.append(time.monotonic() - self._since)
         try:
             meas = inputs["meas"]
-            self.pub_aid.publish(mc.wire(self.aid_in_use, int(meas.aid), bool(meas.valid), self.truth.t))
+            self.pub_aid.publish(self.aid_in_use.wire(int(meas.aid), bool(meas.valid), self.truth.t))
             out = self.stage.step(SimInput(mc.command_from_msg(inputs["cmd"]), mc.measurement_from_msg(meas)))
             self._release(out)
         finally:
@@ -257,8 +258,8 @@ class SimNode(Node):
                                               epoch.target.attitude))
         self.pub_tf["chase"].publish(mc.wire(mc.transform_to_msg, t, "primary", "chase", epoch.chase.position,
                                              epoch.chase.attitude))
-        self.pub_tf["camera"].publish(mc.wire(mc.transform_to_msg, t, "chase", "camera", self.geometry.camera_offset,
-                                              (0, 0, 0, 1)))
+        self.pub_tf["camera"].publish(mc.wire_restamped(self._camera_tf, "camera", t, mc.transform_to_msg, t, "chase",
+                                                        "camera", self.geometry.camera_offset, (0, 0, 0, 1)))
         self.path.append(epoch.chase.position.copy())
         if ci.cycle % viz.PATH_EVERY_CYCLES == 0 and len(self.path) > 1:
             segment = self.path[max(self._path_sent - 1, 0):]  # from the previous segment's last point: they join

@@ -12,7 +12,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray, MeshFile
 
 from avrd_common import geometry as geo
-from avrd_ros.msg_convert import header, new_message, quat, vec3
+from avrd_ros.msg_convert import header, new_message, quat, vec3, wire_restamped
 
 Z_TO_X = (0.0, float(np.sin(np.pi / 4)), 0.0, float(np.cos(np.pi / 4)))  # marker cylinders lie along z
 
@@ -112,6 +112,12 @@ class AidInUseMarkers:
     def __init__(self, aid_lamps: list[np.ndarray]) -> None:
         self.aid_lamps = aid_lamps
         self._built: dict[tuple[int, bool], Marker] = {}
+        self._wired: dict[tuple[int, bool], bytes] = {}
+
+    def wire(self, aid: int, valid: bool, t: float) -> bytes:
+        """The marker serialised (``mc.wire``): each (aid, valid) built and serialised once, then re-stamped bytes
+        (``mc.wire_restamped``)."""
+        return wire_restamped(self._wired, (aid, valid), t, aid_in_use_marker, self.aid_lamps, aid, valid, t)
 
     def __call__(self, aid: int, valid: bool, t: float) -> Marker:
         base = self._built.get((aid, valid))
