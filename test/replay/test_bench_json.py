@@ -67,3 +67,29 @@ def test_every_target_is_judged_and_each_missed_one_says_what_bounds_it():
     assert "leaves 3.00 ms/cycle" in bounds["single_over_pure"]
     assert "messages 1.25" in bounds["single_over_pure"] and "alone take 1.75" in bounds["single_over_pure"]
     assert targets["multi_rtf_full"]["measured"] == 30.0
+
+
+def test_an_environment_ab_interleaves_its_pairs_and_restores_the_variable(monkeypatch):
+    """bench.env_ab (the in-process and bag-writer A/Bs): pairs in ABBA order, each run with its own value of the
+    variable, the ratio within each pair and of the medians, and the variable as it was afterwards."""
+    import os
+    from types import SimpleNamespace
+
+    from avrd_bringup import bench, runner
+
+    seen = []
+    loop = {"inline": 2.0, "process": 1.5}
+
+    def fake_run(scenario, mode, bag_dir):
+        value = os.environ["AVRD_BAG_WRITER"]
+        seen.append(value)
+        return SimpleNamespace(loop_wall_s=loop[value] * (1 + len(seen) / 100))  # a drift over the runs
+
+    monkeypatch.setattr(runner, "run", fake_run)
+    monkeypatch.setenv("AVRD_BAG_WRITER", "before")
+    ab = bench.bag_writer_ab(None, "/nonexistent", pairs=4)
+    assert seen == ["inline", "process", "process", "inline"] * 2
+    assert os.environ["AVRD_BAG_WRITER"] == "before"
+    assert ab["pairs"] == 4 and len(ab["process_over_inline_each_pair"]) == 4
+    assert all(0.7 < r < 0.8 for r in ab["process_over_inline_each_pair"])
+    assert 0.7 < ab["process_over_inline"] < 0.8 and ab["inline_loop_s"] > ab["process_loop_s"]

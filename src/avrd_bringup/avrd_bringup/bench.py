@@ -94,6 +94,7 @@ def measure(scenario, repeats: int = 7) -> dict[str, Any]:
             if r.messaging_per_cycle_ms:
                 out[mode]["messaging_per_cycle_ms"] = r.messaging_per_cycle_ms
         out["intra_process_ab"] = intra_process_ab(scenario, tmp)
+        out["bag_writer_ab"] = bag_writer_ab(scenario, tmp)
     out["node_imports"] = node_import_times()
     from .campaign import throughput
     from .campaign.plan import DEFAULT_ENGINE
@@ -107,31 +108,42 @@ def measure(scenario, repeats: int = 7) -> dict[str, Any]:
     return {**head, "targets": targets, "bounded_by": bounds, **out}
 
 
-def intra_process_ab(scenario, tmp: str, pairs: int = 3) -> dict[str, Any]:
-    """The one-process graph with every message through DDS (``AVRD_INTRA_PROCESS=0``) against intra-process
-    delivery (avrd_ros.intra_process), runs interleaved in pairs so that the machine's drift hits both alike: the
-    median loop time (s) of each and their ratio."""
+def env_ab(scenario, tmp: str, var: str, a: tuple[str, str], b: tuple[str, str], pairs: int) -> dict[str, Any]:
+    """The one-process graph with environment variable ``var`` set to ``a``'s value against ``b``'s (``(key, value)``
+    each), runs interleaved in pairs (ABBA: the order alternates, so that the machine's drift hits both alike): the
+    median loop time (s) of each, their ratio ``<b>_over_<a>`` and the ratio within each pair."""
     import os
     import statistics
 
     from . import runner
 
-    loops: dict[str, list[float]] = {"dds": [], "in_process": []}
-    saved = os.environ.get("AVRD_INTRA_PROCESS")
+    loops: dict[str, list[float]] = {a[0]: [], b[0]: []}
+    saved = os.environ.get(var)
     try:
         for i in range(pairs):
-            for key, flag in (("dds", "0"), ("in_process", "1")):
-                os.environ["AVRD_INTRA_PROCESS"] = flag
-                r = runner.run(scenario, mode="single", bag_dir=f"{tmp}/ab-{key}{i}")
+            for key, value in ((a, b) if i % 2 == 0 else (b, a)):
+                os.environ[var] = value
+                r = runner.run(scenario, mode="single", bag_dir=f"{tmp}/ab-{var}-{key}{i}")
                 loops[key].append(r.loop_wall_s or float("nan"))
     finally:
         if saved is None:
-            os.environ.pop("AVRD_INTRA_PROCESS", None)
+            os.environ.pop(var, None)
         else:
-            os.environ["AVRD_INTRA_PROCESS"] = saved
-    dds, ipc = statistics.median(loops["dds"]), statistics.median(loops["in_process"])
-    return {"dds_loop_s": dds, "in_process_loop_s": ipc, "in_process_over_dds": ipc / dds, "pairs": pairs,
-            "loops_s": loops}
+            os.environ[var] = saved
+    med_a, med_b = statistics.median(loops[a[0]]), statistics.median(loops[b[0]])
+    return {f"{a[0]}_loop_s": med_a, f"{b[0]}_loop_s": med_b, f"{b[0]}_over_{a[0]}": med_b / med_a,
+            f"{b[0]}_over_{a[0]}_each_pair": [round(y / x, 3) for x, y in zip(loops[a[0]], loops[b[0]], strict=True)],
+            "pairs": pairs, "loops_s": loops}
+
+
+def intra_process_ab(scenario, tmp: str, pairs: int = 3) -> dict[str, Any]:
+    """Every message through DDS (``AVRD_INTRA_PROCESS=0``) against intra-process delivery (avrd_ros.intra_process)."""
+    return env_ab(scenario, tmp, "AVRD_INTRA_PROCESS", ("dds", "0"), ("in_process", "1"), pairs)
+
+
+def bag_writer_ab(scenario, tmp: str, pairs: int = 4) -> dict[str, Any]:
+    """The bag written inline (``AVRD_BAG_WRITER=inline``) against the writer process (avrd_bringup.bag_writer)."""
+    return env_ab(scenario, tmp, "AVRD_BAG_WRITER", ("inline", "inline"), ("process", "process"), pairs)
 
 
 def node_import_times() -> dict[str, Any]:
@@ -320,6 +332,11 @@ def print_table(m: dict[str, Any]) -> None:
     if ab:
         print(f"one process, every message through DDS vs intra-process delivery ({ab['pairs']} interleaved pairs): "
               f"loop {_f(ab['dds_loop_s'])} vs {_f(ab['in_process_loop_s'])} s, ratio {_f(ab['in_process_over_dds'])}")
+    ab = m.get("bag_writer_ab")
+    if ab:
+        print(f"one process, the bag written inline vs by the writer process ({ab['pairs']} interleaved pairs): "
+              f"loop {_f(ab['inline_loop_s'])} vs {_f(ab['process_loop_s'])} s, ratio {_f(ab['process_over_inline'])} "
+              f"(each pair: {', '.join(_f(x) for x in ab['process_over_inline_each_pair'])})")
     print(f"outside the lockstep loop (start-up, discovery, shutdown): single {m['startup_single_s']} s, "
           f"multi {m['startup_multi_s']} s of {m['multi']['wall_s']:.2f} s")
     imports = m.get("node_imports")
