@@ -1,7 +1,7 @@
 """Recorder: every topic of the graph, raw CDR, into a rosbag2 directory with MCAP storage.
 
 Written with rosbags (there is no rosbag2 wheel), by :mod:`avrd_bringup.bag_writer`: in a process of its own by
-default (the recorder hands it each cycle's messages at the cycle's end; the writing is off the lockstep's path),
+default (the recorder hands it the messages at a cycle's end, every ~0.25 s; the writing is off the lockstep's path),
 in this one with ``AVRD_BAG_WRITER=inline`` or a live tee. Schemas are ``ros2msg`` with ``cdr`` encoding, which is
 what Foxglove and ``mcap-ros2-support`` read; the avrd_msgs definitions are registered from the installed
 ``.msg`` files. Besides the graph's own topics the bag gets ``/tf`` (tf2_msgs/TFMessage) and ``/tf_static``,
@@ -12,15 +12,16 @@ A ``tee`` (``./avrd run --live``: :class:`avrd_bringup.live.LiveServer`) gets ev
 the bag (topic, raw CDR, sim-time log time, the re-packed ``/tf`` and ``/tf_static`` included), so what is served
 live is what is recorded; a failing tee is dropped with a warning, never the recording.
 
-A runner killed outright (SIGKILL, power cut) cannot close its bag itself. The writer's process then still closes it
-with everything handed over (all but the current cycle); an inline writer leaves whatever it had flushed: the
-MCAP writer keeps up to 1 MiB of messages in memory before it writes a chunk — the whole of a default run — so it
-closes the chunk and flushes the file at the end of a cycle once every :data:`FLUSH_EVERY_S` of wall time: a killed
+A runner killed outright (SIGKILL, power cut) cannot close its bag itself. The writer's process then still closes
+it with everything handed over (all but the last ~0.25 s). An inline writer leaves whatever it had flushed: the MCAP
+writer keeps up to 1 MiB of messages in memory before it writes a chunk — the whole of a default run — so it closes
+the chunk and flushes the file at the end of a cycle once every ``bag_writer.FLUSH_EVERY_S`` of wall time: a killed
 run loses at most that much, and its ``.mcap`` (no summary, no ``metadata.yaml``) is read by a streaming reader
 (``bagread.stream_read``).
 """
 from __future__ import annotations
 
+import contextlib
 import pathlib
 import threading
 import time
@@ -32,10 +33,8 @@ from avrd_common import topics as tp
 from avrd_ros import cdr, intra_process
 from avrd_ros.node_base import LOCKSTEP_QOS
 
-from .bag_writer import FLUSH_EVERY_S, TF_STATIC_TOPICS, TF_TOPICS, BagWriter, WriterProcess, inline_requested, stamp_ns
+from .bag_writer import BagWriter, WriterProcess, inline_requested, stamp_ns
 from .tfpack import run_status_state
-
-__all__ = ["FLUSH_EVERY_S", "TF_STATIC_TOPICS", "TF_TOPICS", "Recorder", "avrd_typestore"]
 
 
 def avrd_typestore():
@@ -88,7 +87,8 @@ class Recorder(Node):
             self._connect()
         except BaseException:
             intra_process.remove(self.context, self.write)  # a tap left behind would keep this recorder alive
-            self._sink.close()
+            with contextlib.suppress(Exception):  # the error that matters is the one being raised
+                self._sink.close()
             raise
 
     def _connect(self) -> None:
