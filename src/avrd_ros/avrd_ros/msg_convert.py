@@ -57,10 +57,7 @@ def _new(cls, **fields):
     fields, the numeric arrays as numpy arrays of their type; there every field must be given (rosbags' classes
     have no defaults). The light path comes first and is one dict lookup: a cycle builds ~150 messages."""
     if getattr(_LIGHT, "on", False):
-        light = _LIGHT_CLASSES.get(cls)
-        if light is None:
-            _light_class(cls)
-            light = _LIGHT_CLASSES[cls]
+        light = _LIGHT_CLASSES.get(cls) or _light(cls)
         for k, dtype in light[1]:
             fields[k] = np.array(fields[k], dtype=dtype)  # a copy: an in-process subscriber gets this very message
         return light[0](**fields)
@@ -164,12 +161,16 @@ def header(t: float, frame: str = PRIMARY_FRAME) -> Header:
 _F64 = np.dtype(np.float64)
 
 
-def _light_class(cls: type) -> type:
-    """rosbags' dataclass of ``cls``'s type (what :func:`_new` builds inside :func:`wire`)."""
+def _light(cls: type) -> tuple[type, tuple[tuple[str, np.dtype], ...]]:
+    """rosbags' dataclass of ``cls``'s type (what :func:`_new` builds inside :func:`wire`) and its numeric arrays."""
     light = _LIGHT_CLASSES.get(cls)
     if light is None:
         light = _LIGHT_CLASSES[cls] = (cdr.message_class(cls), cdr.array_fields(cls))
-    return light[0]
+    return light
+
+
+def _light_class(cls: type) -> type:
+    return (_LIGHT_CLASSES.get(cls) or _light(cls))[0]
 
 
 def _float_values(v, n: int) -> list[float] | None:
