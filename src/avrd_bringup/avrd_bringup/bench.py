@@ -306,6 +306,16 @@ def headline(m: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _print_ab(ab: dict[str, Any] | None, what: str, a: str, b: str) -> None:
+    """One line for an :func:`env_ab` result (keys named after its two settings ``a`` and ``b``)."""
+    if not ab:
+        return
+    pairs = ab.get(f"{b}_over_{a}_each_pair")
+    each = f" (each pair: {', '.join(_f(x) for x in pairs)})" if pairs else ""
+    print(f"one process, {what} ({ab['pairs']} interleaved pairs): loop {_f(ab[f'{a}_loop_s'])} vs "
+          f"{_f(ab[f'{b}_loop_s'])} s, ratio {_f(ab[f'{b}_over_{a}'])}{each}")
+
+
 def print_table(m: dict[str, Any]) -> None:
     print(f"scenario {m['scenario']} seed {m['seed']}: {m['outcome']} after {m['sim_time_s']:.1f} s sim, "
           f"{m['cycles']} cycles")
@@ -328,15 +338,8 @@ def print_table(m: dict[str, Any]) -> None:
     msgs = m["single"].get("messaging_per_cycle_ms")
     if msgs:
         print("  of which the messages (ms/cycle): " + ", ".join(f"{k} {_f(v)}" for k, v in msgs.items()))
-    ab = m.get("intra_process_ab")
-    if ab:
-        print(f"one process, every message through DDS vs intra-process delivery ({ab['pairs']} interleaved pairs): "
-              f"loop {_f(ab['dds_loop_s'])} vs {_f(ab['in_process_loop_s'])} s, ratio {_f(ab['in_process_over_dds'])}")
-    ab = m.get("bag_writer_ab")
-    if ab:
-        print(f"one process, the bag written inline vs by the writer process ({ab['pairs']} interleaved pairs): "
-              f"loop {_f(ab['inline_loop_s'])} vs {_f(ab['process_loop_s'])} s, ratio {_f(ab['process_over_inline'])} "
-              f"(each pair: {', '.join(_f(x) for x in ab['process_over_inline_each_pair'])})")
+    _print_ab(m.get("intra_process_ab"), "every message through DDS vs intra-process delivery", "dds", "in_process")
+    _print_ab(m.get("bag_writer_ab"), "the bag written inline vs by the writer process", "inline", "process")
     print(f"outside the lockstep loop (start-up, discovery, shutdown): single {m['startup_single_s']} s, "
           f"multi {m['startup_multi_s']} s of {m['multi']['wall_s']:.2f} s")
     imports = m.get("node_imports")

@@ -111,15 +111,14 @@ class Recorder(Node):
         with self._lock:
             if self._closed:
                 return
-            raw = bytes(raw)
-            self._sink.write(topic, raw)
+            self._sink.write(topic, raw)  # copied there (into the pipe's buffer, or the MCAP chunk)
             ns = stamp_ns(topic, raw)  # the log time the writer gives it (bag_writer.BagWriter.write)
             if ns is None:
                 ns = self.last_ns
             else:
                 self.last_ns = max(ns, self.last_ns)
             if topic in self._keep:
-                self.kept[topic].append((ns, raw))
+                self.kept[topic].append((ns, bytes(raw)))  # plain bytes: an in-process tap's carry their message
             self.counts[topic] = self.counts.get(topic, 0) + 1
             if topic == tp.RUN_STATUS:
                 self._on_status(raw)

@@ -270,12 +270,12 @@ def run(
             if external and on_join:
                 on_join(join_line(domain))
             recorded: dict[str, list] = {}  # what the recorder wrote of the topics the figures need, decoded
+            inline = mode == "multi" if inline_bag is None else bool(inline_bag)
             if mode == "single":
-                result = _run_single(sc, int(domain), bag_dir, on_status, external, live, pace, recorded,
-                                     inline_bag)
+                result = _run_single(sc, int(domain), bag_dir, on_status, external, live, pace, recorded, inline)
             else:
                 result = _run_multi(sc, domain, bag_dir, on_status, kill_node, external, live, pace, recorded,
-                                    True if inline_bag is None else inline_bag)
+                                    inline)
             _mark_external(result, external)
         write_scenario(bag_dir, scenario)  # the scenario travels with the bag (./avrd replay rebuilds nodes from it)
         if result.state == "finished":  # the closed-loop consistency figures, from what the graph recorded
@@ -310,7 +310,7 @@ def _final_result(recorder) -> RunResult | None:
 
 
 def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=None,
-                recorded: dict[str, list] | None = None, inline_bag: bool | None = None) -> RunResult:
+                recorded: dict[str, list] | None = None, inline_bag: bool = False) -> RunResult:
     import rclpy
 
     from avrd_ros.node_base import make_executor
@@ -334,7 +334,7 @@ def _run_single(sc, domain, bag_dir, on_status, external=(), live=None, pace=Non
         # before the nodes subscribe; with every node here, rmw only for what a DDS reader hears (the scene always)
         intra_process.deliver_in_process(ctx, in_process, skip_unheard=not external, rmw_always=(tp.MARKERS,))
         recorder = Recorder(bag_dir, context=ctx, tee=live, keep=_kept_topics(recorded), tapped=in_process,
-                            inline=bool(inline_bag))
+                            inline=inline_bag)
         executor.add_node(recorder)
         for name in local:
             node = _make_node(name, sc, ctx, pace)
