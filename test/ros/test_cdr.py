@@ -5,13 +5,11 @@ from __future__ import annotations
 import math
 import random
 import re
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 pytestmark = pytest.mark.ros
-
 
 
 def _cls(name: str):
@@ -164,15 +162,13 @@ def test_wire_is_the_message_to_msg_builds():
     sc = scenario.load("short_oracle")
     r = pipeline.run_pure(sc, record=True)
     ci = build_stages(sc).sim.step(SimInput()).cycle
-    tips = SimpleNamespace(chase_docking_tip=np.array([1.0, 0.0, 0.0]), target_docking_tip=np.array([0.0, 0.5, 2.0]))
     calls = [(mc.cycle_to_msg, ci, 0.25)]
     for h in r.history[:: max(len(r.history) // 5, 1)]:
         calls += [(mc.measurement_to_msg, h.measurement), (mc.position_to_msg, h.position),
                   (mc.command_to_msg, h.command), (mc.guidance_status_to_msg, h.status),
                   (mc.centroids_to_msg, h.measurement, [h.truth.chase.t] * 2),  # padded with not-imaged centroids
                   (mc.chase_to_msg, h.truth.chase, h.cycle, 1.5), (mc.target_to_msg, h.truth.target, h.cycle),
-                  (mc.run_status_to_msg, h.truth.chase.t, h.cycle, "running", "", 1.5, None, h.truth.chase,
-                   h.truth.target, tips, "")]
+                  (mc.run_status_to_msg, h.truth.chase.t, h.cycle, "running", "", 1.5, None, 3.25 + h.cycle, "")]
         if h.attitude is not None:
             calls.append((mc.attitude_to_msg, h.attitude))
     for fn, *args in calls:
@@ -181,3 +177,22 @@ def test_wire_is_the_message_to_msg_builds():
         assert type(msg).__module__.startswith("avrd_msgs.msg."), "a generated (rclpy) message, not rosbags'"
         assert isinstance(raw, bytes) and len(raw) == len(serialize_message(msg)), fn.__name__
         _same(deserialize_message(raw, type(msg)), msg, fn.__name__, strict=False)
+
+
+def test_the_sims_truth_topics_are_the_cycle_messages_epoch_bytes_for_bytes():
+    """The sim sends its truth topics from the cycle message's 4th flash (``wire_part``) and the chase transform from
+    that state's vectors (``transform_of``): the bytes ``wire`` gives for them built afresh."""
+    from avrd_bringup import scenario
+    from avrd_bringup.assembly import build_stages
+    from avrd_common.types import SimInput
+    from avrd_ros import msg_convert as mc
+
+    sim = build_stages(scenario.load("nominal", seed=3)).sim
+    ci = sim.step(SimInput()).cycle
+    epoch, fuel = ci.flashes[3], 0.125
+    sent = mc.wire(mc.cycle_to_msg, ci, fuel).message.flashes[3]
+    assert mc.wire_part(sent.chase) == mc.wire(mc.chase_to_msg, epoch.chase, ci.cycle, fuel)
+    assert mc.wire_part(sent.target) == mc.wire(mc.target_to_msg, epoch.target, ci.cycle)
+    t = epoch.chase.t
+    assert (mc.wire(mc.transform_of, t, "primary", "chase", sent.chase.position, sent.chase.attitude)
+            == mc.wire(mc.transform_to_msg, t, "primary", "chase", epoch.chase.position, epoch.chase.attitude))

@@ -163,3 +163,48 @@ def test_fast_construction_builds_the_constructors_messages():
         assert canonical(a) == canonical(b), type(a).__name__
         assert len(serialize_message(a)) == len(serialize_message(b)), type(a).__name__
     assert mc._new(type(built[0])).cycle == 0, "fields left out: the constructor's defaults"
+
+
+def test_the_status_detail_is_the_json_dumps_text():
+    """The detail's one encoder gives ``json.dumps(…, default=_json_default)``'s very text, numpy values and
+    non-finite floats included."""
+    import json
+
+    import numpy as np
+
+    from avrd_ros import msg_convert as mc
+
+    extra = {"a": [1.0, float("nan")], "b": np.float64(0.1), "c": np.int64(3), "d": np.array([1.5, -2.0]),
+             "e": (1, 2), "f": np.bool_(True), "g": float("inf"), "h": "phase3"}
+    assert mc._detail_json(extra) == json.dumps(extra, default=mc._json_default)
+    assert json.loads(mc._detail_json(extra))["d"] == [1.5, -2.0]
+
+
+def test_a_received_message_is_converted_once_and_as_a_fresh_decode_is():
+    """The measurement, estimates and command are converted once per received object (the nodes of one process
+    share it); the value is the one a freshly decoded copy converts to, and a generated message (no attributes to
+    keep it on) is converted every time."""
+    from avrd_bringup import pipeline, scenario
+    from avrd_ros import cdr
+    from avrd_ros import msg_convert as mc
+
+    r = pipeline.run_pure(scenario.load("short_oracle"), record=True)
+    h = r.history[len(r.history) // 2]
+    checked = 0
+    for to_msg, from_msg, value in ((mc.measurement_to_msg, mc.measurement_from_msg, h.measurement),
+                                    (mc.position_to_msg, mc.position_from_msg, h.position),
+                                    (mc.attitude_to_msg, mc.attitude_from_msg, h.attitude),
+                                    (mc.command_to_msg, mc.command_from_msg, h.command)):
+        if value is None:
+            continue
+        raw = mc.wire(to_msg, value)
+        received = cdr.decoder(type(to_msg(value)))(raw)  # in-process: the object it was encoded from
+        first = from_msg(received)
+        assert from_msg(received) is first, to_msg.__name__
+        fresh = cdr.typestore().deserialize_cdr(bytes(raw), received.__msgtype__)  # a DDS-delivered copy
+        again = from_msg(fresh)
+        assert again is not first and _same(again, first), to_msg.__name__
+        generated = to_msg(value)
+        assert from_msg(generated) is not from_msg(generated) and _same(from_msg(generated), first)
+        checked += 1
+    assert checked >= 3

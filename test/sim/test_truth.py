@@ -118,12 +118,25 @@ def test_docking_through_the_api():
                         initial_position_sigma_m=(0.0, 0.0, 0.0), initial_velocity_sigma_mps=(0.0, 0.0, 0.0),
                         point_at_target=False, initial_ypr_deg=facing)
     m = _model(target=TargetConfig(initial_ypr_deg=(0.0, 0.0, 0.0), tumble_rate_deg_h=0.0), chase=chase)
+    assert m.tip_distance() == pytest.approx(0.6, abs=1e-9)  # what RunStatus.range reports
     m.advance(5.0)
     o = m.outcome
     assert o is not None and o.outcome is Outcome.DOCKED
     assert o.t == pytest.approx(2.0, abs=1.5 / 30)  # 0.2 m to go at 0.1 m/s, detected within a sub-step
     assert o.tip_distance_m <= 0.4 and o.closing_speed_mps == pytest.approx(0.1, abs=1e-3)
     assert o.misalignment_deg < 1e-6 and o.lateral_miss_m < 1e-6 and o.fuel_used_kg == 0.0
+
+
+def test_tip_distance_is_the_one_of_the_boundary_truths():
+    """``tip_distance()`` reads the state itself; it is the same float as from the ChaseTruth/TargetTruth copies."""
+    from avrd_sim.core.outcome import tip_distance
+
+    m = _model(seed=3)
+    for k in range(3):
+        ci = m.begin_cycle()
+        ct, tt = m.chase_truth(), m.target_truth()
+        assert m.tip_distance() == tip_distance(ct.position, ct.attitude, tt.attitude, Geometry())
+        m.end_cycle(_command(ci, ci.t0, _pattern(k)))
 
 
 def test_crash_through_the_api():

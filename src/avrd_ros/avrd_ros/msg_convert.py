@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import json
 import math
 import os
 import struct
@@ -101,6 +102,17 @@ def wire(to_msg: Callable[..., Any], *args: Any) -> bytes:
     return data
 
 
+def wire_part(msg: Any) -> bytes:
+    """A message that :func:`wire` built as a part of another (the 4th flash's ChaseState in a CycleTruth: the
+    sim's truth topics send that very state) serialised like ``wire``'s, without building it again (~15 µs a
+    cycle for the chase and target states). Shared with the message it is part of, so read only, like any."""
+    started = time.perf_counter()
+    data = cdr.encode(msg)
+    WIRE_SPENT[0] += time.perf_counter() - started
+    WIRE_SPENT[1] += 1
+    return data
+
+
 _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time in little-endian CDR (what cdr.encode writes)
 
 
@@ -169,21 +181,14 @@ def _light(cls: type) -> tuple[type, tuple[tuple[str, np.dtype], ...]]:
     return light
 
 
-def _light_class(cls: type) -> type:
-    return (_LIGHT_CLASSES.get(cls) or _light(cls))[0]
-
-
-def _float_values(v, n: int) -> list[float] | None:
-    """The values of ``v`` as Python floats when it is a float64 array of shape (n,) — the common case, converted at
-    once (``tolist``: the same floats, ~1 µs less than one by one) — else None."""
-    if type(v) is np.ndarray and v.shape == (n,) and v.dtype == _F64:
-        return v.tolist()
-    return None
+_SHAPE3, _SHAPE4 = (3,), (4,)
 
 
 def vec3(v) -> Vector3:
-    if getattr(_LIGHT, "on", False) and (xyz := _float_values(v, 3)) is not None:  # ~37 a cycle
-        return _light_class(Vector3)(x=xyz[0], y=xyz[1], z=xyz[2])
+    # the common case, a float64 array of shape (3,) inside wire(), converted at once (tolist: the same floats,
+    # ~1 µs less than one by one): ~37 a cycle
+    if getattr(_LIGHT, "on", False) and type(v) is np.ndarray and v.shape == _SHAPE3 and v.dtype == _F64:
+        return (_LIGHT_CLASSES.get(Vector3) or _light(Vector3))[0](*v.tolist())  # x, y, z: declaration order
     return _new(Vector3, x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
@@ -192,8 +197,8 @@ def arr3(v: Vector3) -> np.ndarray:
 
 
 def quat(q) -> Quaternion:
-    if getattr(_LIGHT, "on", False) and (xyzw := _float_values(q, 4)) is not None:
-        return _light_class(Quaternion)(x=xyzw[0], y=xyzw[1], z=xyzw[2], w=xyzw[3])
+    if getattr(_LIGHT, "on", False) and type(q) is np.ndarray and q.shape == _SHAPE4 and q.dtype == _F64:
+        return (_LIGHT_CLASSES.get(Quaternion) or _light(Quaternion))[0](*q.tolist())  # x, y, z, w
     return _new(Quaternion, x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
 
 
@@ -209,8 +214,14 @@ def clock_to_msg(t: float) -> Clock:
 def transform_to_msg(t: float, parent: str, child: str, position, attitude) -> TransformStamped:
     """geometry_msgs/TransformStamped of ``child`` in ``parent`` at sim time ``t``: ``position`` (m), ``attitude``
     (quaternion x, y, z, w; child → parent)."""
+    return transform_of(t, parent, child, vec3(position), quat(attitude))
+
+
+def transform_of(t: float, parent: str, child: str, translation: Vector3, rotation: Quaternion) -> TransformStamped:
+    """:func:`transform_to_msg` from a Vector3 and a Quaternion already built (a ChaseState's position and
+    attitude: the sim's transforms carry the states it has just sent)."""
     return _new(TransformStamped, header=header(t, parent), child_frame_id=child,
-                transform=_new(Transform, translation=vec3(position), rotation=quat(attitude)))
+                transform=_new(Transform, translation=translation, rotation=rotation))
 
 
 def _flat(a: np.ndarray, n: int) -> list[float]:
@@ -324,6 +335,31 @@ def measurement_to_msg(meas: ty.NavMeasurement) -> am.NavMeasurement:
     )
 
 
+def _once_per_message(from_msg: Callable[[Any], Any]) -> Callable[[Any], Any]:
+    """``from_msg`` converting each message object once: the value is kept on the message (rosbags' dataclasses,
+    what the nodes receive, take attributes; a generated message does not, and is converted each time).
+
+    In one process several nodes receive the very same object (a decoded message is shared: :func:`avrd_ros.cdr.
+    decoder`): the measurement reaches the sim, both filters and guidance, the estimates and the command two or
+    three nodes each, ~0.03 ms a cycle of conversions. They then share the value, as the pure pipeline's stages
+    share each stage's output (``avrd_bringup.pipeline``): the stages read their inputs and never change them."""
+    key = f"_avrd_{from_msg.__name__}"
+
+    @functools.wraps(from_msg)
+    def convert(m: Any) -> Any:
+        value = getattr(m, key, None)
+        if value is None:
+            value = from_msg(m)
+            try:
+                setattr(m, key, value)
+            except AttributeError:  # a generated message (slots)
+                pass
+        return value
+
+    return convert
+
+
+@_once_per_message
 def measurement_from_msg(m: am.NavMeasurement) -> ty.NavMeasurement:
     return ty.NavMeasurement(
         cycle=m.cycle,
@@ -379,6 +415,7 @@ def position_to_msg(e: ty.PositionEstimate) -> am.PositionEstimate:
     return _estimate_to_msg(am.PositionEstimate, e, 6)
 
 
+@_once_per_message
 def position_from_msg(m: am.PositionEstimate) -> ty.PositionEstimate:
     return _estimate_from_msg(ty.PositionEstimate, m, 6)
 
@@ -387,6 +424,7 @@ def attitude_to_msg(e: ty.AttitudeEstimate) -> am.AttitudeEstimate:
     return _estimate_to_msg(am.AttitudeEstimate, e, 7)
 
 
+@_once_per_message
 def attitude_from_msg(m: am.AttitudeEstimate) -> ty.AttitudeEstimate:
     return _estimate_from_msg(ty.AttitudeEstimate, m, 7)
 
@@ -405,6 +443,7 @@ def command_to_msg(c: ty.ThrusterCommand) -> am.ThrusterCommand:
     )
 
 
+@_once_per_message
 def command_from_msg(m: am.ThrusterCommand) -> ty.ThrusterCommand:
     return ty.ThrusterCommand(
         m.cycle,
@@ -418,8 +457,6 @@ def command_from_msg(m: am.ThrusterCommand) -> ty.ThrusterCommand:
 
 def guidance_status_to_msg(status: ty.GuidanceStatus) -> am.GuidanceStatus:
     """The message's named fields, and every other field of the status as JSON in ``detail``."""
-    import json
-
     extra = {name: (v.tolist() if type(v) is np.ndarray else v)  # as _json_default would: the same JSON, sooner
              for name in _status_detail_fields(type(status)) for v in (getattr(status, name),)}
     roll, pitch, yaw = (float(x) for x in np.asarray(status.rpy_errors, dtype=float).reshape(3))
@@ -436,7 +473,7 @@ def guidance_status_to_msg(status: ty.GuidanceStatus) -> am.GuidanceStatus:
         misalignment_allowance=float(status.misalign_allowance_m),
         anticipation_time=float(status.anticipation_s),
         hold_reason=status.hold_reason,
-        detail=json.dumps(extra, default=_json_default),
+        detail=_detail_json(extra),
     )
 
 
@@ -459,20 +496,22 @@ def _json_default(o):
     return str(o)
 
 
+_detail_json = json.JSONEncoder(default=_json_default).encode
+"""``json.dumps(o, default=_json_default)``: the same text (dumps builds this very encoder on every call that
+passes ``default``), without building it again each cycle (~5 µs)."""
+
+
 # --- run status ---------------------------------------------------------------------------------------
 def run_status_to_msg(t: float, cycle: int, state: str, outcome: str, fuel_used: float, end: ty.EndState | None,
-                      chase: ty.ChaseTruth, target: ty.TargetTruth, geometry, detail: str = "") -> am.RunStatus:
-    """RunStatus: the run's state, the docking metrics once it ended, the fixture-tip range now."""
-    from avrd_common.rigid_body import tip_distance
-
-    rng = tip_distance(chase.position, chase.attitude, target.attitude, geometry.chase_docking_tip,
-                       geometry.target_docking_tip)
+                      range_m: float, detail: str = "") -> am.RunStatus:
+    """RunStatus: the run's state, the docking metrics once it ended, the fixture-tip range now (``range_m``: the
+    truth's ``tip_distance()``)."""
     return _new(am.RunStatus,
         header=header(t), cycle=cycle, state=state, outcome=outcome, sim_time=float(t), fuel_used=float(fuel_used),
         misalignment_deg=float(end.misalignment_deg) if end else math.nan,
         closing_speed=float(end.closing_speed_mps) if end else math.nan,
         lateral_miss=float(end.lateral_miss_m) if end else math.nan,
-        range=float(rng), detail=detail,
+        range=float(range_m), detail=detail,
     )
 
 

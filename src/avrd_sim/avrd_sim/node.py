@@ -249,15 +249,17 @@ class SimNode(Node):
         if self.pub_accel is not None and self.stage.accel is not None:
             self.pub_accel.publish(mc.wire(accel_to_msg, self.stage.accel))
         # published serialised (mc.wire: rosbags' serde): the same messages, without rclpy's field-by-field conversion
-        self.pub_cycle.publish(mc.wire(mc.cycle_to_msg, ci, fuel))
-        epoch = ci.flashes[3]
-        self.pub_chase.publish(mc.wire(mc.chase_to_msg, epoch.chase, ci.cycle, fuel))
-        self.pub_target.publish(mc.wire(mc.target_to_msg, epoch.target, ci.cycle))
+        cycle = mc.wire(mc.cycle_to_msg, ci, fuel)
+        self.pub_cycle.publish(cycle)
+        # the truth topics: the 4th flash's states (the epoch), as the cycle message has them (mc.wire_part)
+        epoch, sent = ci.flashes[3], cycle.message.flashes[3]  # type: ignore[attr-defined]
+        self.pub_chase.publish(mc.wire_part(sent.chase))
+        self.pub_target.publish(mc.wire_part(sent.target))
         t = epoch.chase.t
         self.pub_tf["target"].publish(mc.wire(mc.transform_to_msg, t, "primary", "target", (0, 0, 0),
                                               epoch.target.attitude))
-        self.pub_tf["chase"].publish(mc.wire(mc.transform_to_msg, t, "primary", "chase", epoch.chase.position,
-                                             epoch.chase.attitude))
+        self.pub_tf["chase"].publish(mc.wire(mc.transform_of, t, "primary", "chase", sent.chase.position,
+                                             sent.chase.attitude))
         self.pub_tf["camera"].publish(mc.wire_restamped(self._camera_tf, "camera", t, mc.transform_to_msg, t, "chase",
                                                         "camera", self.geometry.camera_offset, (0, 0, 0, 1)))
         self.path.append(epoch.chase.position.copy())
@@ -269,10 +271,8 @@ class SimNode(Node):
         self.pub_status.publish(mc.wire(self._status, "running"))
 
     def _status(self, state: str, outcome: str = "", detail: str = "") -> RunStatus:
-        end = self.truth.outcome
-        chase, target = self.truth.chase_truth(), self.truth.target_truth()
         return mc.run_status_to_msg(self.truth.t, max(self.cycle, 0), state, outcome, float(self.truth.fuel_used),
-                                    end, chase, target, self.geometry, detail)
+                                    self.truth.outcome, self.truth.tip_distance(), detail)
 
     def _abort(self, why: str) -> None:
         self.get_logger().error(f"run aborted: {why}")

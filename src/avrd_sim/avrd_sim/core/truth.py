@@ -56,7 +56,7 @@ from avrd_sim.config import ChaseConfig, ImuConfig, TargetConfig, Vec3
 
 from . import chase as ch
 from .imu import imu_sample
-from .outcome import DockingMetrics, detect, docking_metrics
+from .outcome import DockingMetrics, detect, docking_metrics, tip_distance
 from .target import initial_target_state, target_derivative
 from .target import rate_body as target_rate_body
 from .truth_rk4 import Trig, truth_params, truth_rk4_step
@@ -168,6 +168,13 @@ class TruthModel:
         q = np.array(self._y[ch.STATE_SIZE:])
         return TargetTruth(t=self._t, attitude=q, angular_momentum=np.array(self._target_L),
                            rate_body=target_rate_body(q, self._target_L, self._target_inertia))
+
+    def tip_distance(self) -> float:
+        """Chase fixture tip (HDC) to target fixture tip (HDT) now, m: what DOKCHK compares with DOKRAD and
+        RunStatus.range reports, from the state itself (no ChaseTruth/TargetTruth copies, whose body rates the
+        range does not need: ~40 µs a cycle in the sim node)."""
+        y = self._y
+        return tip_distance(y[ch.POS], y[ch.ATT], y[ch.STATE_SIZE:], self._geometry)
 
     # --- the cycle ------------------------------------------------------------------------------
     def begin_cycle(self) -> CycleInput:
