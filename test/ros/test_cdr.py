@@ -196,3 +196,36 @@ def test_the_sims_truth_topics_are_the_cycle_messages_epoch_bytes_for_bytes():
     t = epoch.chase.t
     assert (mc.wire(mc.transform_of, t, "primary", "chase", sent.chase.position, sent.chase.attitude)
             == mc.wire(mc.transform_to_msg, t, "primary", "chase", epoch.chase.position, epoch.chase.attitude))
+
+
+def test_the_generated_writers_write_rosbags_bytes_for_every_installed_message_type():
+    """``cdr_writer``'s writers (one pack per run of fixed-size fields, nested messages inline) against rosbags' own
+    serialisation, for every message type of the typestore whose rclpy class is installed (strings, fixed and
+    variable arrays of numbers and of messages, padding after strings and empty sequences: ~200 layouts), random
+    contents; a type they do not handle keeps rosbags' writer, with the same bytes."""
+    from rclpy.serialization import serialize_message
+
+    from avrd_ros import cdr, cdr_writer
+
+    store = cdr.typestore()
+    generated = fallback = checked = 0
+    for name in sorted(store.fielddefs):
+        try:
+            cls = _cls(name)
+        except (ImportError, AttributeError, ValueError):
+            continue
+        if not hasattr(cls, "get_fields_and_field_types"):
+            continue
+        write = cdr_writer.writer(store, name)
+        generated, fallback = (generated + 1, fallback) if hasattr(write, "source") else (generated, fallback + 1)
+        rnd = random.Random(name)
+        for _ in range(4):
+            try:
+                msg = _fill(cls(), rnd)
+                decoded = cdr.decoder(cls)(serialize_message(msg))
+            except Exception:  # noqa: BLE001 - a field the filler cannot fill (wstring, bounds), or rosbags cannot
+                continue  # read rclpy's bytes of (rcl_interfaces/ParameterEventDescriptors): another sample
+            assert cdr.encode(decoded) == bytes(store.serialize_cdr(decoded, name, little_endian=True)), name
+            checked += 1
+    assert generated > 100 and fallback >= 1, (generated, fallback)  # e.g. sensor_msgs/JointState: string[] name
+    assert checked > 3 * generated, (checked, generated)

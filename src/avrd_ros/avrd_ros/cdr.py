@@ -6,7 +6,8 @@ objects, ~0.3 ms), and converts a published one back field by field. A node subs
 :func:`decoder`, and publishes the bytes of :func:`encode` (``avrd_ros.msg_convert.wire``): rosbags reads and writes
 the same bytes as the same types (float fields as Python floats, numeric arrays as numpy arrays, the alignment
 padding zeroed), into and from its generated message dataclasses (:func:`message_class`), with its own generated
-per-type code. Both endiannesses are read; the bytes written are little-endian, as Fast DDS writes them.
+per-type code (the writing by :mod:`avrd_ros.cdr_writer`'s, which write rosbags' bytes in fewer calls). Both
+endiannesses are read; the bytes written are little-endian, as Fast DDS writes them.
 
 The typestore is built once per process from the installed interface definitions (:func:`typestore`, ~25 ms): the
 recorder writes the bag's schemas from the same one.
@@ -124,19 +125,30 @@ def _scratch() -> memoryview:
     return view
 
 
+_WRITERS: dict[str, Callable[[Any, int, Any], int]] = {}
+
+
+def _writer_of(name: str) -> Callable[[Any, int, Any], int]:
+    from .cdr_writer import writer
+
+    made = _WRITERS[name] = writer(typestore(), name)
+    return made
+
+
 def encode(msg: Any) -> Encoded:
     """``msg`` — a rosbags message object (:func:`message_class`) — serialised, little-endian CDR: the bytes
     ``rclpy.serialization.serialize_message`` gives for the same message (tested), for ``publisher.publish``;
     they carry ``msg`` along (:class:`Encoded`).
 
-    rosbags' ``serialize_cdr`` walks the message twice, once for its size and once to write it; here rosbags'
-    per-type writer writes it once into a zeroed scratch buffer (the alignment padding it skips must be zeros),
-    which is zeroed again after the copy out; a message that does not fit takes rosbags' own path (the same bytes:
-    tested)."""
+    rosbags' ``serialize_cdr`` walks the message twice, once for its size and once to write it; here the type's
+    writer (:mod:`avrd_ros.cdr_writer`: rosbags' walk in fewer calls) writes it once into a zeroed scratch buffer
+    (the alignment padding it skips must be zeros), which is zeroed again after the copy out; a message that does
+    not fit takes rosbags' own path (the same bytes: tested)."""
     store = typestore()
     view = _scratch()
     try:
-        end = 4 + store.get_msgdef(msg.__msgtype__).serialize_cdr_le(view[4:], 0, msg, store)
+        write = _WRITERS.get(msg.__msgtype__) or _writer_of(msg.__msgtype__)
+        end = 4 + write(view[4:], 0, msg)
     except (ValueError, IndexError, struct.error):  # too large for the scratch buffer (or bad): partly written
         view[4:] = _ZEROS[4:]
         data = Encoded(store.serialize_cdr(msg, msg.__msgtype__, little_endian=True))
