@@ -185,6 +185,7 @@ def test_with_skip_unheard_rmw_gets_a_publication_only_while_a_dds_reader_has_ma
     executor.add_node(reader)
     try:
         assert _spin_until(executor, lambda: quiet.get_subscription_count() and always.get_subscription_count())
+        time.sleep(intra_process.HEARD_RECHECK_S)  # the publisher asks rmw again after this long
         quiet.publish(mc.wire(mc.clock_to_msg, 2.0))
         assert _spin_until(executor, lambda: got[tp.CLOCK] and got[tp.RUN_STATUS])
         assert got == {tp.CLOCK: [2], tp.RUN_STATUS: [1]}

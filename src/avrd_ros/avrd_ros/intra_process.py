@@ -29,6 +29,7 @@ a timing figure, is per process: it describes a run only when the run is alone i
 """
 from __future__ import annotations
 
+import math
 import os
 import time
 import weakref
@@ -97,8 +98,9 @@ def deliver_in_process(context, topics: Iterable[str], *, skip_unheard: bool = F
     (rclcpp's rule for intra-process publishers: ``get_subscription_count() > get_intra_process_subscription_count()``)
     — except on the ``rmw_always`` topics. For a run whose every subscriber by design is in this process (the runner
     sets it when no node is ``--external``): nobody outside the process hears the topic unless it subscribed, and a
-    reader that matches later gets what is published from then on, not the transient-local history (as with rclcpp:
-    docs/node-contract.md). Saves rmw's publish (~20 µs) on every message no one outside the process listens to."""
+    reader that matches later gets what is published from then on (from :data:`HEARD_RECHECK_S` after it matched
+    at most), not the transient-local history (as with rclcpp: docs/node-contract.md). Saves rmw's publish (~20 µs)
+    on every message no one outside the process listens to."""
     graph = _of(context)
     graph.local_topics = frozenset(topics)
     graph.skip_unheard = bool(skip_unheard) and enabled_skip_unheard()
@@ -206,12 +208,13 @@ class TappedPublisher:
         self._only_if_heard = (graph.skip_unheard and topic in graph.local_topics
                                and topic not in graph.rmw_always)
         """Publish to rmw only while a DDS reader has matched (:func:`deliver_in_process`)."""
+        self._heard, self._heard_asked = False, -math.inf
 
     def publish(self, msg: Any) -> None:
         # bytes as they are (cdr.Encoded: they carry their message for the in-process subscriptions)
         data = msg if isinstance(msg, bytes) else bytes(msg) if isinstance(msg, bytearray) else serialised(msg)
         started = time.perf_counter()
-        if not self._only_if_heard or self.publisher.get_subscription_count():
+        if not self._only_if_heard or self._heard_at(started):
             self.publisher.publish(data)
         RMW_SPENT[0] += time.perf_counter() - started
         graph = self._graph
@@ -220,8 +223,21 @@ class TappedPublisher:
         for callback in graph.subscribers.get(self.topic, ()):
             graph.queue.append((callback, data))
 
+    def _heard_at(self, now: float) -> bool:
+        """Whether a DDS reader has matched, as rmw said at most :data:`HEARD_RECHECK_S` ago (asking costs ~1.5 µs a
+        publication, ~0.04 ms a cycle)."""
+        if now - self._heard_asked >= HEARD_RECHECK_S:
+            self._heard, self._heard_asked = self.publisher.get_subscription_count() > 0, now
+        return self._heard
+
     def get_subscription_count(self) -> int:
         return self.publisher.get_subscription_count()
+
+
+HEARD_RECHECK_S = 0.01
+"""How long a skipping publisher (:func:`deliver_in_process`) goes by rmw's last answer to "has a DDS reader
+matched?": a reader that matches gets what is published from at most this long after it matched (DDS discovery
+itself takes longer), and after the last one leaves, rmw gets the publications for at most this long."""
 
 
 def serialised(msg: Any) -> bytes:

@@ -182,6 +182,8 @@ def _light(cls: type) -> tuple[type, tuple[tuple[str, np.dtype], ...]]:
 
 
 _SHAPE3, _SHAPE4 = (3,), (4,)
+_ZERO3 = np.zeros(3)  # read only
+_ZERO3.flags.writeable = False
 
 
 def vec3(v) -> Vector3:
@@ -224,11 +226,13 @@ def transform_of(t: float, parent: str, child: str, translation: Vector3, rotati
                 transform=_new(Transform, translation=translation, rotation=rotation))
 
 
-def _flat(a: np.ndarray, n: int) -> list[float]:
+def _flat(a: np.ndarray, n: int) -> list[float] | np.ndarray:
+    """The ``n`` values of ``a`` flattened: a list for a generated message, the float64 array itself inside
+    :func:`wire` (which copies it into the message: a list would only be turned back into an array)."""
     out = np.asarray(a, dtype=float).reshape(-1)
     if out.size != n:
         raise ValueError(f"expected {n} values, got {out.size}")
-    return out.tolist()
+    return out if getattr(_LIGHT, "on", False) else out.tolist()
 
 
 # --- truth -------------------------------------------------------------------------------------
@@ -238,7 +242,7 @@ def chase_to_msg(c: ty.ChaseTruth, cycle: int, fuel_used: float, angular_momentu
         cycle=cycle,
         position=vec3(c.position),
         velocity=vec3(c.velocity),
-        angular_momentum=vec3(angular_momentum if angular_momentum is not None else (0.0, 0.0, 0.0)),
+        angular_momentum=vec3(angular_momentum if angular_momentum is not None else _ZERO3),
         attitude=quat(c.attitude),
         angular_rate=vec3(c.rate_body),
         mass=float(c.mass),
@@ -435,8 +439,8 @@ def command_to_msg(c: ty.ThrusterCommand) -> am.ThrusterCommand:
     return _new(am.ThrusterCommand,
         header=header(c.t, "chase"),
         cycle=c.cycle,
-        on=[bool(x > 0.0) for x in d],
-        durations=d.tolist(),
+        on=d > 0.0 if getattr(_LIGHT, "on", False) else [bool(x > 0.0) for x in d],  # as _flat: arrays in wire()
+        durations=_flat(d, 14),
         lens=c.lens,
         mode=c.mode,
         hold_reason=c.hold_reason,
