@@ -231,17 +231,23 @@ def test_sim_time_follows_clock_in_process_when_the_sim_is_in_the_process_else_t
     (ctx, node, _executor), (other_ctx, _other, _) = graph
     intra_process.deliver_in_process(ctx, {tp.CLOCK})
     timed = Node("sim_timed", context=ctx, **node_options({}))
+    also = Node("sim_timed_too", context=ctx, **node_options({}))
     elsewhere = Node("sim_timed_elsewhere", context=other_ctx, **node_options({}))
     try:
-        assert timed.count_subscribers(tp.CLOCK) == 1, "rclpy's TimeSource subscribes through DDS"
-        assert intra_process.sim_time_in_process(timed)
-        assert timed.count_subscribers(tp.CLOCK) == 0 and intra_process.count(ctx, tp.CLOCK) == 1
-        advertise(node, Clock, tp.CLOCK).publish(mc.wire(mc.clock_to_msg, 12.5))
+        assert timed.count_subscribers(tp.CLOCK) == 2, "rclpy's TimeSource subscribes through DDS"
+        assert intra_process.sim_time_in_process(timed) and intra_process.sim_time_in_process(also)
+        assert timed.count_subscribers(tp.CLOCK) == 0 and intra_process.count(ctx, tp.CLOCK) == 2
+        clock = advertise(node, Clock, tp.CLOCK)
+        clock.publish(mc.wire(mc.clock_to_msg, 12.5))
         assert timed.get_clock().now().nanoseconds == 0, "at the next drain, not inside the publish"
         intra_process.drain(ctx)
-        assert timed.get_clock().now().nanoseconds == 12_500_000_000
+        assert timed.get_clock().now().nanoseconds == also.get_clock().now().nanoseconds == 12_500_000_000
+        clock.publish(mc.wire(mc.clock_to_msg, 13.25))  # each node its own clock, from one shared message
+        intra_process.drain(ctx)
+        assert timed.get_clock().now().nanoseconds == also.get_clock().now().nanoseconds == 13_250_000_000
         assert not intra_process.sim_time_in_process(elsewhere), "no in-process /clock there"
         assert elsewhere.count_subscribers(tp.CLOCK) == 1
     finally:
         timed.destroy_node()
+        also.destroy_node()
         elsewhere.destroy_node()

@@ -145,8 +145,12 @@ def sim_time_in_process(node) -> bool:
     decode = decoder(Clock)
 
     def on_clock(raw: bytes) -> None:
-        stamp = decode(raw).clock
-        source.clock_callback(SimpleNamespace(clock=Time(sec=stamp.sec, nanosec=stamp.nanosec)))
+        message = decode(raw)
+        clock = getattr(message, "_avrd_clock", None)  # the nodes of the process share the decoded message ...
+        if clock is None:  # ... and the generated one the TimeSource takes (read only there): built once
+            stamp = message.clock
+            clock = message._avrd_clock = SimpleNamespace(clock=Time(sec=stamp.sec, nanosec=stamp.nanosec))
+        source.clock_callback(clock)
 
     node.destroy_subscription(dds_sub)
     source._clock_sub = None
@@ -234,10 +238,11 @@ class TappedPublisher:
         return self.publisher.get_subscription_count()
 
 
-HEARD_RECHECK_S = 0.01
+HEARD_RECHECK_S = 0.1
 """How long a skipping publisher (:func:`deliver_in_process`) goes by rmw's last answer to "has a DDS reader
 matched?": a reader that matches gets what is published from at most this long after it matched (DDS discovery
-itself takes longer), and after the last one leaves, rmw gets the publications for at most this long."""
+itself takes about as long), and after the last one leaves, rmw gets the publications for at most this long. Each
+publisher publishes about once a cycle, a cycle takes ~7 ms unpaced: a tenth of a second spares ~14 of 15 asks."""
 
 
 def serialised(msg: Any) -> bytes:
