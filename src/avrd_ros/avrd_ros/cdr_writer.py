@@ -2,16 +2,18 @@
 
 Why: rosbags' generated serialiser (``rosbags.serde.cdr.generate_serialize_cdr``) writes each primitive field with its
 own ``struct.pack_into`` call and each nested message through a typestore lookup and a call of that type's writer: a
-``CycleTruth`` (four flashes, each a chase and a target state) is ~170 packs and ~60 calls, ~25 µs, and the graph
-serialises ~0.08 ms of messages a cycle. These writers follow the same walk — the same fields in the same order, the
-same alignment steps where rosbags takes them — but write nested messages inline, and every run of fixed-size fields
-that no run-time alignment interrupts with one ``Struct.pack_into`` (the padding inside the run as ``x`` bytes, zero).
+``CycleTruth`` (four flashes, each a chase and a target state) is ~170 packs and ~60 calls, ~25 µs (~0.06 ms in a
+run), and a cycle's ~27 messages took ~0.2 ms to serialise (~0.1 with these writers). These writers follow the same
+walk — the same fields in the same order, the same alignment steps where rosbags takes them — but write nested
+messages inline, and every run of fixed-size fields that no run-time alignment interrupts with one
+``Struct.pack_into`` (the padding inside the run as ``x`` bytes, zero).
 
 Where the padding falls is known while generating as long as the offset modulo 8 is: from the message's start (CDR
 aligns from the start of the payload) until a string or a sequence makes the offset depend on the data. From there
 an alignment rosbags takes is taken at run time, as rosbags takes it; aligning to 8 makes the offset known again.
-The bytes are rosbags' bytes (tested for every message type of the graph with random contents); a type with a field
-these writers do not handle (``float128``) keeps rosbags' writer.
+The bytes are rosbags' bytes (tested with random contents for every message type of the graph and ~160 other
+installed ones); a type with a field these writers do not handle (arrays and sequences of strings, ``float128``)
+keeps rosbags' writer.
 """
 from __future__ import annotations
 
@@ -50,16 +52,15 @@ class _Code:
         self.helpers: dict[str, Writer] = {}
 
     # --- the run of fixed-size fields ---------------------------------------------------------------------
-    def flush(self, indent: str = "  ") -> None:
+    def flush(self) -> None:
+        """Write the pending run: one pack (padding alone is only skipped: the buffer is zeroed)."""
         if not self.run_format:
             return
-        fmt = "<" + "".join(self.run_format)
-        packer = struct.Struct(fmt)
-        self.structs.append(packer)
-        name = f"_s{len(self.structs) - 1}"
-        self.lines.append(f"{indent}{name}(rawdata, pos, {', '.join(self.run_values)})" if self.run_values
-                          else f"{indent}pass")
-        self.lines.append(f"{indent}pos += {packer.size}")
+        packer = struct.Struct("<" + "".join(self.run_format))
+        if self.run_values:
+            self.structs.append(packer)
+            self.lines.append(f"  _s{len(self.structs) - 1}(rawdata, pos, {', '.join(self.run_values)})")
+        self.lines.append(f"  pos += {packer.size}")
         self.run_format, self.run_values = [], []
 
     def primitive(self, base: str, expr: str) -> None:
@@ -111,85 +112,91 @@ def _fields(store, typename: str):
 
 
 def _message(code: _Code, typename: str, expr: str) -> None:
-    """The fields of ``typename`` at ``expr``, as rosbags' ``serialize_cdr`` of that type writes them."""
+    """The fields of ``typename`` at ``expr``, as rosbags' ``serialize_cdr`` of that type writes them: each field,
+    then the alignment step rosbags takes before the next one (``aligned``: what it knows of the offset then)."""
     from rosbags.interfaces import Nodetype
 
     store = code.store
     fields = _fields(store, typename)
-    aligned = 8
     for i, (fieldname, desc) in enumerate(fields):
-        nxt = fields[i + 1] if i + 1 < len(fields) else None
         val = f"{expr}.{fieldname}"
         kind = desc[0]
         if kind == Nodetype.NAME:
             _message(code, desc[1], code.local(val))
             aligned = _align_after(store, desc)
+        elif kind == Nodetype.BASE and desc[1][0] == "string":
+            code.flush()
+            code.lines += [f"  bval = {val}.encode()", "  length = len(bval) + 1",
+                           "  _pack_int32(rawdata, pos, length)", "  pos += 4",
+                           "  rawdata[pos:pos + length - 1] = bval", "  pos += length"]
+            code.unknown()
+            aligned = 1
         elif kind == Nodetype.BASE:
-            base = desc[1][0]
-            if base == "string":
-                code.flush()
-                code.lines += [f"  bval = {val}.encode()", "  length = len(bval) + 1",
-                               "  _pack_int32(rawdata, pos, length)", "  pos += 4",
-                               "  rawdata[pos:pos + length - 1] = bval", "  pos += length"]
-                code.unknown()
-                aligned = 1
-            else:
-                code.primitive(base, val)
-                aligned = _SIZE[base]
+            code.primitive(desc[1][0], val)
+            aligned = _SIZE[desc[1][0]]
         elif kind == Nodetype.ARRAY:
-            subdesc, length = desc[1]
-            arr = code.local(val)
-            code.lines += [f"  if len({arr}) != {length}:", "    raise SerdeError('Unexpected array length')"]
-            if subdesc[0] == Nodetype.BASE:
-                base = subdesc[1][0]
-                if base == "string":
-                    raise Unsupported("string array")
-                if base not in _SIZE:
-                    raise Unsupported(base)
-                size = length * _SIZE[base]
-                code.flush()
-                code.lines += [f"  rawdata[pos:pos + {size}] = {arr}.view(numpy.uint8)", f"  pos += {size}"]
-                if code.mod8 is not None:
-                    code.mod8 = (code.mod8 + size) % 8
-                aligned = _SIZE[base]
-            else:
-                before, after = _align(store, subdesc), _align_after(store, subdesc)
-                for idx in range(length):
-                    if before > after:
-                        code.align(before)
-                    _message(code, subdesc[1], code.local(f"{arr}[{idx}]"))
-                aligned = after
+            aligned = _array(code, desc[1], code.local(val))
         else:
             assert kind == Nodetype.SEQUENCE
-            seq = code.local(val)
-            code.primitive("int32", f"len({seq})")
-            code.flush()
-            aligned = 4
-            subdesc = desc[1][0]
-            if subdesc[0] == Nodetype.BASE:
-                base = subdesc[1][0]
-                if base == "string":
-                    raise Unsupported("string sequence")
-                if base not in _SIZE:
-                    raise Unsupported(base)
-                code.lines.append(f"  size = len({seq}) * {_SIZE[base]}")
-                before = _align(store, subdesc)
-                if aligned < before:
-                    code.lines += ["  if size:", f"    pos = (pos + {before - 1}) & -{before}"]
-                code.lines += [f"  rawdata[pos:pos + size] = {seq}.view(numpy.uint8)", "  pos += size"]
-                aligned = before
-            else:
-                before = _align(store, subdesc)
-                helper = f"_w_{len(code.helpers)}"
-                code.helpers[helper] = writer(store, subdesc[1], known_start=False)
-                code.lines += [f"  for item in {seq}:", f"    pos = (pos + {before - 1}) & -{before}",
-                               f"    pos = {helper}(rawdata, pos, item)"]
-                aligned = _align_after(store, subdesc)
-            code.unknown()
-            aligned = min(4, aligned)
-        if nxt is not None and aligned < (before := _align(store, nxt[1])):
+            aligned = _sequence(code, desc[1][0], code.local(val))
+        if i + 1 < len(fields) and aligned < (before := _align(store, fields[i + 1][1])):
             code.align(before)
-            aligned = before
+
+
+def _number_size(subdesc, container: str) -> int:
+    """The size of an array's or a sequence's element when it is a number; Unsupported otherwise (strings:
+    rosbags' writer keeps such a type)."""
+    base = subdesc[1][0]
+    if base not in _SIZE:
+        raise Unsupported(f"{container} of {base}")
+    return _SIZE[base]
+
+
+def _array(code: _Code, desc, arr: str) -> int:
+    """A fixed-length array at local ``arr``: numbers copied from the numpy array's memory, messages inline one
+    by one; returns what is known of the alignment after it."""
+    from rosbags.interfaces import Nodetype
+
+    subdesc, length = desc
+    code.lines += [f"  if len({arr}) != {length}:", "    raise SerdeError('Unexpected array length')"]
+    if subdesc[0] == Nodetype.BASE:
+        size = length * _number_size(subdesc, "array")
+        code.flush()
+        code.lines += [f"  rawdata[pos:pos + {size}] = {arr}.view(numpy.uint8)", f"  pos += {size}"]
+        if code.mod8 is not None:
+            code.mod8 = (code.mod8 + size) % 8
+        return _SIZE[subdesc[1][0]]
+    before, after = _align(code.store, subdesc), _align_after(code.store, subdesc)
+    for idx in range(length):
+        if before > after:
+            code.align(before)
+        _message(code, subdesc[1], code.local(f"{arr}[{idx}]"))
+    return after
+
+
+def _sequence(code: _Code, subdesc, seq: str) -> int:
+    """A sequence at local ``seq``: its length, then numbers copied from the numpy array's memory or each message
+    by its type's writer for an unknown offset; returns what is known of the alignment after it."""
+    from rosbags.interfaces import Nodetype
+
+    code.primitive("int32", f"len({seq})")
+    code.flush()
+    aligned = 4
+    before = _align(code.store, subdesc)
+    if subdesc[0] == Nodetype.BASE:
+        code.lines.append(f"  size = len({seq}) * {_number_size(subdesc, 'sequence')}")
+        if aligned < before:
+            code.lines += ["  if size:", f"    pos = (pos + {before - 1}) & -{before}"]
+        code.lines += [f"  rawdata[pos:pos + size] = {seq}.view(numpy.uint8)", "  pos += size"]
+        aligned = before
+    else:
+        helper = f"_w_{len(code.helpers)}"
+        code.helpers[helper] = writer(code.store, subdesc[1], known_start=False)
+        code.lines += [f"  for item in {seq}:", f"    pos = (pos + {before - 1}) & -{before}",
+                       f"    pos = {helper}(rawdata, pos, item)"]
+        aligned = _align_after(code.store, subdesc)
+    code.unknown()
+    return min(4, aligned)
 
 
 def writer(store, typename: str, known_start: bool = True) -> Writer:
