@@ -96,3 +96,25 @@ def test_an_infeasibly_large_request_is_bounded():
 def test_garbage_and_empty_requests_fire_nothing():
     assert not np.any(impulse_durations(np.array([np.nan, 0, 0]), np.zeros(3), LAYOUT, excluded=(5,)))
     assert not np.any(impulse_durations(np.zeros(3), np.zeros(3), LAYOUT, excluded=(5,)))
+
+
+def test_the_guidance_stage_imports_without_scipy_optimize_which_only_the_general_allocation_loads():
+    """``scipy.optimize`` is two thirds of the guidance node's start-up (~0.45 s): the stage and a run with every
+    thruster well never import it; the general allocation (a thruster excluded) does, when first called."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np\n"
+            "from avrd_guidance import stage\n"
+            "from avrd_guidance.core import allocate\n"
+            "from avrd_common.geometry import thruster_layout\n"
+            "assert 'scipy.optimize' not in sys.modules, 'imported with the stage'\n"
+            "layout = thruster_layout()\n"
+            "allocate.impulse_durations(np.array([1.0, 0.0, 0.0]), np.zeros(3), layout)\n"
+            "assert 'scipy.optimize' not in sys.modules, 'imported by the channel rule'\n"
+            "d = allocate.impulse_durations(np.array([0.0, 0.0, 5.0]), np.zeros(3), layout, excluded={5})\n"
+            "assert 'scipy.optimize' in sys.modules and d.any()\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}  # the packages as this test sees them
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
+    assert r.returncode == 0, r.stderr[-2000:]

@@ -34,7 +34,6 @@ import math
 from collections.abc import Collection
 
 import numpy as np
-from scipy.optimize import linprog, lsq_linear
 
 from avrd_common import constants as c
 from avrd_common.constants import N_THRUSTERS
@@ -144,6 +143,8 @@ def general_durations(
     if x is None:
         x = _scaled(bs, ws, layout.forces[use], max_pulse)
     if x is None:
+        from scipy.optimize import lsq_linear  # imported when first needed: see _linprog
+
         x = np.asarray(lsq_linear(bs * _LS_ROWS[:, None], ws * _LS_ROWS, bounds=(0.0, max_pulse), method="bvls").x,
                        dtype=float)
     d[use] = np.clip(x, 0.0, max_pulse)
@@ -155,9 +156,18 @@ _LS_ROWS = np.array([1.0, 1.0, 1.0, 3.0, 3.0, 3.0])
 """Least-squares row weights (force, torque): the attitude first, as it keeps the aid in the field of view."""
 
 
+def _linprog(*args, **kwargs):
+    """scipy's ``linprog``, imported when first needed: ``scipy.optimize`` takes ~0.45 s to import (two thirds of
+    the guidance node's start-up), and only this general allocation uses it (a thruster declared failed, or
+    excluded): a run with all thrusters well never does."""
+    from scipy.optimize import linprog
+
+    return linprog(*args, **kwargs)
+
+
 def _exact(bs: np.ndarray, ws: np.ndarray, cost: np.ndarray, max_pulse: float) -> np.ndarray | None:
     """Minimum cost d with bs d = ws, 0 ≤ d ≤ max_pulse, or None when infeasible."""
-    res = linprog(cost, A_eq=bs, b_eq=ws, bounds=(0.0, max_pulse), method="highs")
+    res = _linprog(cost, A_eq=bs, b_eq=ws, bounds=(0.0, max_pulse), method="highs")
     return np.asarray(res.x, dtype=float) if res.status == 0 and res.x is not None else None
 
 
@@ -173,7 +183,7 @@ def _scaled(bs: np.ndarray, ws: np.ndarray, cost: np.ndarray, max_pulse: float) 
     obj = np.zeros(n + 2)
     obj[n], obj[n + 1] = -1.0, -10.0
     bounds = [(0.0, max_pulse)] * n + [(0.0, 1.0), (0.0, 1.0)]
-    res = linprog(obj, A_eq=a_eq, b_eq=np.zeros(6), bounds=bounds, method="highs")
+    res = _linprog(obj, A_eq=a_eq, b_eq=np.zeros(6), bounds=bounds, method="highs")
     if res.status != 0 or res.x is None:
         return None
     s_f, s_t = float(res.x[n]), float(res.x[n + 1])

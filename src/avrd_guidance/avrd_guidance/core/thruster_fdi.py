@@ -68,7 +68,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import lsq_linear
 
 from avrd_common import quaternion as qt
 from avrd_common import rigid_body as rb
@@ -267,6 +266,8 @@ class ThrusterFdi:
         fired = np.flatnonzero(np.any(mw != 0.0, axis=0))
         if fired.size == 0:
             return True
+        from scipy.optimize import lsq_linear  # only here, and only once a window looks wrong (allocate._linprog)
+
         fit = lsq_linear(-mw[:, fired], r, bounds=(0.0, 1.0), method="bvls")
         miss = r + mw[:, fired] @ fit.x
         return float(miss @ miss) > EXCESS_CHI2
