@@ -72,6 +72,23 @@ def stamp_ns(topic: str, raw: bytes) -> int | None:
     return sec * 1_000_000_000 + nsec
 
 
+class LogClock:
+    """The log time the bag gives each message — its sim-time stamp (:func:`stamp_ns`), or, for one without (the
+    scene), the latest stamp so far — and that latest stamp: one bookkeeping for the writer and for the recorder,
+    which keeps the log times of the messages it keeps."""
+
+    def __init__(self) -> None:
+        self.last_ns = 0
+
+    def log_time(self, topic: str, raw: bytes) -> tuple[int, bool]:
+        """(log time in ns, whether it is the message's own stamp)."""
+        ns = stamp_ns(topic, raw)
+        if ns is None:
+            return self.last_ns, False
+        self.last_ns = max(ns, self.last_ns)
+        return ns, True
+
+
 @functools.cache
 def connection_schemas() -> list[tuple[str, str, str, str]]:
     """Every topic the bag gets — the graph's, ``/tf``, ``/tf_static`` — as (topic, type, message definition,
@@ -107,7 +124,7 @@ class BagWriter:
         self._tf, self._tf_static = conns["/tf"], conns["/tf_static"]
         self._static_done = False
         self._flushed = time.monotonic()
-        self.last_ns = 0
+        self.clock = LogClock()
         self._warn = warn
         self._tee = tee
         if tee is not None:
@@ -117,16 +134,12 @@ class BagWriter:
 
     def write(self, topic: str, raw: bytes) -> int:
         """Write one message; returns its log time (ns)."""
-        ns = stamp_ns(topic, raw)
-        if ns is None:
-            ns = self.last_ns
-        else:
-            if topic in TF_TOPICS:
-                self._emit(self._tf, ns, transform_stamped_to_tf_message(raw))
-            elif topic in TF_STATIC_TOPICS and not self._static_done:
-                self._static_done = True
-                self._emit(self._tf_static, ns, transform_stamped_to_tf_message(raw))
-            self.last_ns = max(ns, self.last_ns)
+        ns, stamped = self.clock.log_time(topic, raw)
+        if stamped and topic in TF_TOPICS:
+            self._emit(self._tf, ns, transform_stamped_to_tf_message(raw))
+        elif stamped and topic in TF_STATIC_TOPICS and not self._static_done:
+            self._static_done = True
+            self._emit(self._tf_static, ns, transform_stamped_to_tf_message(raw))
         self._emit(self._conn[topic], ns, raw)
         return ns
 
@@ -180,14 +193,17 @@ class WriterProcess:
         except (OSError, AttributeError):  # not Linux, or above the system's ceiling: the default pipe works too
             pass
         self._index = {name: i for i, name in enumerate(TOPIC_NAMES)}
+        self.clock = LogClock()  # the child gives each message the same log time (its own BagWriter's clock)
         self._pending = bytearray(json.dumps(connection_schemas()).encode() + b"\n")  # the header: the schemas
         self._sent = time.monotonic()
         self._closed = False
         self._failed = False  # a hand-over raised BagWriterError already: nothing raises it again
 
-    def write(self, topic: str, raw: bytes) -> None:
+    def write(self, topic: str, raw: bytes) -> int:
+        """Buffer one message; returns the log time (ns) the child will give it."""
         self._pending += _FRAME.pack(self._index[topic], len(raw))
         self._pending += raw
+        return self.clock.log_time(topic, raw)[0]
 
     def cycle_end(self) -> None:
         """:meth:`send`, if :data:`SEND_BYTES` are waiting or :data:`SEND_EVERY_S` have passed since the last."""

@@ -33,7 +33,7 @@ from avrd_common import topics as tp
 from avrd_ros import cdr, intra_process
 from avrd_ros.node_base import LOCKSTEP_QOS
 
-from .bag_writer import BagWriter, WriterProcess, inline_requested, stamp_ns
+from .bag_writer import BagWriter, WriterProcess, inline_requested
 from .tfpack import run_status_state
 
 
@@ -81,8 +81,6 @@ class Recorder(Node):
         self.busy_s = 0.0  # wall time in write(): for a single-process run, inside the publishers' calls
         self.final_status_seen = False
         self.status_wall: tuple[float | None, float | None] = (None, None)  # first, last RunStatus (wall)
-        self.last_ns = 0
-        """The latest stamp recorded (ns): the sim time the recording reached."""
         try:
             self._connect()
         except BaseException:
@@ -111,18 +109,18 @@ class Recorder(Node):
         with self._lock:
             if self._closed:
                 return
-            self._sink.write(topic, raw)  # copied there (into the pipe's buffer, or the MCAP chunk)
-            ns = stamp_ns(topic, raw)  # the log time the writer gives it (bag_writer.BagWriter.write)
-            if ns is None:
-                ns = self.last_ns
-            else:
-                self.last_ns = max(ns, self.last_ns)
+            ns = self._sink.write(topic, raw)  # copied there (the pipe's buffer, or the MCAP chunk); its log time
             if topic in self._keep:
                 self.kept[topic].append((ns, bytes(raw)))  # plain bytes: an in-process tap's carry their message
             self.counts[topic] = self.counts.get(topic, 0) + 1
             if topic == tp.RUN_STATUS:
                 self._on_status(raw)
             self.busy_s += time.perf_counter() - started
+
+    @property
+    def last_ns(self) -> int:
+        """The latest stamp recorded (ns): the sim time the recording reached."""
+        return self._sink.clock.last_ns
 
     def _on_status(self, raw: bytes) -> None:
         """A cycle's end: note the wall time and a final status; the bag writer's ``cycle_end``."""

@@ -96,18 +96,18 @@ def wire(to_msg: Callable[..., Any], *args: Any) -> bytes:
         msg = to_msg(*args)
     finally:
         _LIGHT.on = prev
-    data = cdr.encode(msg)
-    WIRE_SPENT[0] += time.perf_counter() - started
-    WIRE_SPENT[1] += 1
-    return data
+    return _counted(cdr.encode(msg), started)
 
 
 def wire_part(msg: Any) -> bytes:
     """A message that :func:`wire` built as a part of another (the 4th flash's ChaseState in a CycleTruth: the
     sim's truth topics send that very state) serialised like ``wire``'s, without building it again (~15 µs a
     cycle for the chase and target states). Shared with the message it is part of, so read only, like any."""
-    started = time.perf_counter()
-    data = cdr.encode(msg)
+    return _counted(cdr.encode(msg), time.perf_counter())
+
+
+def _counted(data: bytes, started: float) -> bytes:
+    """``data``, one more message made for the wire since ``started`` (:data:`WIRE_SPENT`)."""
     WIRE_SPENT[0] += time.perf_counter() - started
     WIRE_SPENT[1] += 1
     return data
@@ -136,9 +136,7 @@ def wire_restamped(cache: dict[Any, bytes], key: Any, t: float, to_msg: Callable
         _LIGHT.on = prev
     data = cdr.Encoded(base[:4] + _STAMP.pack(message.header.stamp.sec, message.header.stamp.nanosec) + base[12:])
     data.message = message
-    WIRE_SPENT[0] += time.perf_counter() - started
-    WIRE_SPENT[1] += 1
-    return data
+    return _counted(data, started)
 
 
 def stamp(t: float) -> Time:
